@@ -1,0 +1,1 @@
+"""Plumbing shared by every service: Zenoh configuration, typed put/subscribe, asyncio bridge."""
