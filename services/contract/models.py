@@ -78,9 +78,11 @@ class MovementEvent(Contract):
 
     @model_validator(mode="after")
     def _times_in_order(self) -> Self:
-        if self.start is not None and self.min_end is not None:
-            if self.min_end < self.start - TIME_EPS_S:
-                raise ValueError(f"min_end {self.min_end} is before start {self.start}")
+        if self.start is not None:
+            for name in ("min_end", "max_end", "likely_end"):
+                end = getattr(self, name)
+                if end is not None and end < self.start - TIME_EPS_S:
+                    raise ValueError(f"{name} {end} is before start {self.start}")
         if self.min_end is not None and self.max_end is not None:
             if self.max_end < self.min_end - TIME_EPS_S:
                 raise ValueError(f"max_end {self.max_end} is before min_end {self.min_end}")
