@@ -341,7 +341,7 @@ class Profile(Contract):
     """A predicted speed/acceleration profile at a fixed step (NMPC horizon)."""
 
     dt_s: float = Field(gt=0.0, description="step, s")
-    v_mps: list[float] = Field(description="speed at each node, m/s")
+    v_mps: list[Speed] = Field(description="speed at each node, m/s (>= 0)")
     a_mps2: list[float] = Field(description="acceleration at each node, m/s^2")
 
     @model_validator(mode="after")
