@@ -68,7 +68,10 @@ def decode(
 ) -> M:
     """Parse and validate `payload` as `model`; raise `DecodeError` on any problem."""
     check_encoding(model, encoding)
-    data = payload.encode("utf-8") if isinstance(payload, str) else bytes(payload)
+    try:
+        data = payload.encode("utf-8") if isinstance(payload, str) else bytes(payload)
+    except UnicodeEncodeError as exc:  # a str with lone surrogates is not UTF-8 text
+        raise DecodeError("bad-json", f"{model.__name__}: payload is not UTF-8: {exc}") from exc
     try:
         return model.model_validate_json(data)
     except ValidationError as exc:
