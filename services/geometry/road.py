@@ -24,8 +24,20 @@ def enu_from_geodetic(lat: float, lon: float, origin: LatLon) -> tuple[float, fl
 
 
 def geodetic_from_enu(east: float, north: float, origin: LatLon) -> tuple[float, float]:
-    """Latitude and longitude, deg, of the point `east`, `north` metres from `origin`."""
-    lat, lon, _ = pymap3d.enu2geodetic(east, north, 0.0, origin.lat, origin.lon, 0.0)
+    """Latitude and longitude, deg, of the point `east`, `north` metres from `origin`.
+
+    The exact inverse of `enu_from_geodetic`: the point on the ellipsoid (height 0) whose
+    east and north are the given ones. Taking up = 0 instead would give a point above the
+    ellipsoid (the tangent plane rises by d²/2R), whose height-0 projection is off by about
+    d³/2R² (1.5 mm at 5 km, 12 mm at 10 km). The up value is found by a fixed-point
+    iteration, up -= height; each step shrinks the height by a factor (d/R)², so three
+    steps reach round-off for any d below a few hundred km.
+    """
+    up = 0.0
+    lat, lon, height = pymap3d.enu2geodetic(east, north, up, origin.lat, origin.lon, 0.0)
+    for _ in range(3):
+        up -= float(height)
+        lat, lon, height = pymap3d.enu2geodetic(east, north, up, origin.lat, origin.lon, 0.0)
     return float(lat), float(lon)
 
 
