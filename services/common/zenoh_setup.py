@@ -68,18 +68,26 @@ class ZenohSettings(BaseSettings):
 
 
 def build_config(settings: ZenohSettings) -> zenoh.Config:
-    """A `zenoh.Config` for `settings`: the file first, then mode, endpoints and scouting."""
+    """A `zenoh.Config` for `settings`: the file first, then mode, endpoints and scouting.
+
+    A mode or multicast setting that the configuration file states is kept unless a flag or
+    a `TLA_*` variable sets it too; where neither says anything, the mode is `peer` and
+    multicast scouting is off (Zenoh's own default would be on).
+    """
     conf = (
         zenoh.Config.from_file(str(settings.zenoh_config))
         if settings.zenoh_config
         else zenoh.Config()
     )
-    conf.insert_json5("mode", json.dumps(settings.mode))
+    explicit = settings.model_fields_set
+    if "mode" in explicit or conf.get_json("mode") == "null":
+        conf.insert_json5("mode", json.dumps(settings.mode))
     if settings.connect:
         conf.insert_json5("connect/endpoints", json.dumps(settings.connect))
     if settings.listen:
         conf.insert_json5("listen/endpoints", json.dumps(settings.listen))
-    conf.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast))
+    if "multicast" in explicit or conf.get_json("scouting/multicast/enabled") == "null":
+        conf.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast))
     return conf
 
 
