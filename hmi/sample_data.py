@@ -93,7 +93,7 @@ class CorridorSample:
 
     def targets(self, t: float, s_m: float, v_mps: float, n: int = 2) -> list[Target]:
         """The next `n` lights ahead with the window of their next green (from the plan)."""
-        out = []
+        out: list[Target] = []
         for state in self.signal_states(t):
             if state.s_m < s_m or len(out) >= n:
                 continue
