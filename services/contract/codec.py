@@ -9,6 +9,11 @@ encoding string that goes with it, and back. On the way in, the encoding is chec
   none of our code can publish plain JSON;
 - any other encoding (`text/plain`, `application/cbor`, another model's schema, ...) is refused.
 
+The JSON is validated in pydantic's strict mode, so what is accepted is what the published
+JSON Schemas allow: a number is a JSON number (an integer is fine for a float), never a
+string or a boolean (`"5"` or `true` for a time are refused, not coerced), a boolean is
+`true`/`false`, not `"no"` or `0`.
+
 Every refusal is a `DecodeError` whose `reason` is a short code for counters
 (`bad-encoding`, `bad-json`, `invalid`).
 """
@@ -73,7 +78,7 @@ def decode(
     except UnicodeEncodeError as exc:  # a str with lone surrogates is not UTF-8 text
         raise DecodeError("bad-json", f"{model.__name__}: payload is not UTF-8: {exc}") from exc
     try:
-        return model.model_validate_json(data)
+        return model.model_validate_json(data, strict=True)
     except ValidationError as exc:
         kinds = {e["type"] for e in exc.errors()}
         reason = "bad-json" if kinds & {"json_invalid", "json_type"} else "invalid"
