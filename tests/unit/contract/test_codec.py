@@ -178,3 +178,39 @@ def test_decode_error_carries_the_cause() -> None:
     with pytest.raises(DecodeError) as err:
         decode(GpsSample, b'{"lat": 1}')
     assert err.value.__cause__ is not None
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("timestamp", "5"),
+        ("timestamp", True),
+        ("lat", "45.5"),
+        ("heading_deg", False),
+        ("speed_mps", "1.5"),
+        ("vehicle_id", 7),
+        ("hdop", [1.0]),
+    ],
+)
+def test_wrong_json_types_are_refused_not_coerced(field: str, value: object) -> None:
+    """What the JSON Schema calls wrong is refused on the wire: `"5"` or `true` is no time."""
+    data = dict(json.loads(encode(GPS)[0]), **{field: value})
+    with pytest.raises(DecodeError) as err:
+        decode(GpsSample, json.dumps(data), "application/json")
+    assert err.value.reason == "invalid"
+    assert field in str(err.value)
+
+
+@pytest.mark.parametrize(("field", "value"), [("stale", "no"), ("stale", 0), ("s_m", "300")])
+def test_signal_state_booleans_and_numbers_are_strict(
+    field: str, value: object, example_data: dict[str, list[dict[str, object]]]
+) -> None:
+    data = dict(example_data["SignalState"][0], **{field: value})
+    with pytest.raises(DecodeError, match=field):
+        decode(MODELS_BY_NAME["SignalState"], json.dumps(data))
+
+
+def test_integers_are_fine_for_floats() -> None:
+    raw = b'{"vehicle_id":"ego","timestamp":10,"lat":45,"lon":9,"heading_deg":90}'
+    gps = decode(GpsSample, raw, "application/json")
+    assert gps.timestamp == 10.0 and isinstance(gps.timestamp, float)

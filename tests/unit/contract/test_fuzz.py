@@ -20,6 +20,12 @@ FUZZ = settings(
 )
 MODEL_NAMES = sorted(MODELS_BY_NAME)
 
+
+@cache
+def _schema_validator(name: str) -> Draft202012Validator:
+    return Draft202012Validator(json_schema(MODELS_BY_NAME[name]))
+
+
 # --- junk -----------------------------------------------------------------------------------
 
 json_scalars = (
@@ -54,6 +60,8 @@ def _decode_or_decode_error(
     assert isinstance(message, model)
     again, enc = encode(message)
     assert decode(model, again, enc) == message
+    # Nothing the published JSON Schema refuses gets in (no lax coercion of "5" or true).
+    _schema_validator(model.__name__).validate(json.loads(payload))
 
 
 @pytest.mark.parametrize("name", MODEL_NAMES)
@@ -369,11 +377,6 @@ VALID: dict[str, st.SearchStrategy[dict[str, Any]]] = {
 
 def test_every_model_has_a_valid_strategy() -> None:
     assert set(VALID) == {m.__name__ for m in PAYLOAD_MODELS}
-
-
-@cache
-def _schema_validator(name: str) -> Draft202012Validator:
-    return Draft202012Validator(json_schema(MODELS_BY_NAME[name]))
 
 
 @pytest.mark.parametrize("name", MODEL_NAMES)
