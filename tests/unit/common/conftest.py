@@ -1,0 +1,28 @@
+"""Two real Zenoh peers on loopback (multicast off), on a free port per test."""
+
+import socket
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from services.common.zenoh_setup import ZenohSettings, build_config
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def zenoh_pair() -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
+    """(server, client): the server listens on a free loopback port, the client connects."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    server = zenoh.open(build_config(ZenohSettings(listen=[endpoint])))
+    client = zenoh.open(build_config(ZenohSettings(connect=[endpoint])))
+    try:
+        yield server, client
+    finally:
+        client.close()
+        server.close()
