@@ -15,6 +15,7 @@ COMMANDS: dict[str, str] = {
     "schema": "services.cli.schema:schema",
     "activemap": "services.activemap.main:activemap",
     "demo": "services.cli.demo:demo",
+    "hmi": "hmi.main:hmi",
 }
 
 
