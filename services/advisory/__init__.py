@@ -1,0 +1,1 @@
+"""Advisory core: the non-optimal MTLA (`mtla.py`) and, later, the NMPC; pure, no Zenoh."""
