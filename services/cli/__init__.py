@@ -12,6 +12,7 @@ from typing import Any
 import click
 
 COMMANDS: dict[str, str] = {
+    "scenario": "simulator.cli:scenario",
     "schema": "services.cli.schema:schema",
     "activemap": "services.activemap.main:activemap",
     "demo": "services.cli.demo:demo",

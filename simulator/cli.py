@@ -1,0 +1,187 @@
+"""`tla scenario run FILE --driver baseline|mtla|nmpc|all [--out DIR] [--seed N] [--dt S]`.
+
+Everything is checked before anything runs: the scenario file (`load_scenario`, a message per
+offending field), the drivers (known, registered, importable), the step and the sensor
+options. Then every (driver, vehicle) pair runs in process (`simulator.runner`) and the outputs
+of SCENARIOS.md are written (`simulator.report`). Exit status 0 on success, 1 for a scenario
+that cannot run, 2 for a bad argument.
+"""
+
+from pathlib import Path
+
+import click
+
+from services.contract.scenario import Scenario, ScenarioError, load_scenario
+from simulator.drivers import DRIVERS, DriverUnavailableError, make_driver
+from simulator.metrics import reduction_pct, summarize
+from simulator.report import write_outputs
+from simulator.runner import RunConfig, check_runnable, run_scenario
+from simulator.sensors import SensorConfig
+
+KNOWN_DRIVERS = ("baseline", "mtla", "nmpc")
+"""Driver names the command knows of; `all` runs every registered one."""
+
+
+def resolve_drivers(requested: tuple[str, ...]) -> list[str]:
+    """The registry names to run, in order, without duplicates (click.BadParameter if not)."""
+    names: list[str] = []
+    for item in requested or ("all",):
+        for name in (x.strip() for x in item.split(",")):
+            if not name:
+                continue
+            expanded = list(DRIVERS) if name == "all" else [name]
+            for n in expanded:
+                if n not in DRIVERS:
+                    hint = (
+                        f"driver {n!r} is not available yet (registered: {', '.join(DRIVERS)})"
+                        if n in KNOWN_DRIVERS
+                        else f"unknown driver {n!r} (registered: {', '.join(DRIVERS)}, all)"
+                    )
+                    raise click.BadParameter(hint, param_hint="'--driver'")
+                if n not in names:
+                    names.append(n)
+    if not names:
+        raise click.BadParameter("no driver given", param_hint="'--driver'")
+    for n in names:
+        try:
+            make_driver(n)
+        except DriverUnavailableError as exc:
+            raise click.BadParameter(f"driver {n!r} cannot be loaded: {exc}") from exc
+    return names
+
+
+@click.group()
+def scenario() -> None:
+    """Run scenario files (docs: SCENARIOS.md)."""
+
+
+@scenario.command("run")
+@click.argument("file", type=click.Path(path_type=Path, dir_okay=False))
+@click.option(
+    "--driver",
+    "drivers",
+    multiple=True,
+    metavar="NAME",
+    help="baseline, mtla, nmpc or all (repeatable, or comma-separated; default: all).",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path, file_okay=False),
+    default=None,
+    help="Output directory (default: ./scenario-runs/<scenario name>).",
+)
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option(
+    "--dt",
+    "dt_s",
+    type=click.FloatRange(min=0.0, max=1.0, min_open=True),
+    default=0.1,
+    show_default=True,
+    help="Control step, s.",
+)
+@click.option(
+    "--gps-hz",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=10.0,
+    show_default=True,
+    help="GPS rate, Hz.",
+)
+@click.option(
+    "--gps-noise",
+    "gps_noise_m",
+    type=click.FloatRange(min=0.0),
+    default=0.0,
+    show_default=True,
+    help="GPS position noise σ per axis, m.",
+)
+@click.option(
+    "--can-hz",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=10.0,
+    show_default=True,
+    help="CAN rate, Hz.",
+)
+@click.option(
+    "--tyre-hz",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=1.0,
+    show_default=True,
+    help="Smart-tyre rate, Hz.",
+)
+@click.option(
+    "--tyre-noise",
+    type=click.FloatRange(min=0.0),
+    default=0.02,
+    show_default=True,
+    help="Smart-tyre μ noise σ.",
+)
+@click.option("--quiet", is_flag=True, help="No progress bar and no summary on stdout.")
+# The advisory-service issue adds `--via-zenoh` here: it selects another executor in
+# `_execute` (lock-step through the real services) and leaves the checks and outputs as they are.
+def run(  # noqa: PLR0917 (click passes options as arguments)
+    file: Path,
+    drivers: tuple[str, ...],
+    out: Path | None,
+    seed: int,
+    dt_s: float,
+    gps_hz: float,
+    gps_noise_m: float,
+    can_hz: float,
+    tyre_hz: float,
+    tyre_noise: float,
+    quiet: bool,
+) -> None:
+    """Run scenario FILE with each driver and write summary.json, the CSVs and report.html."""
+    try:
+        scen = load_scenario(file)
+    except ScenarioError as exc:
+        raise click.ClickException(str(exc)) from exc
+    names = resolve_drivers(drivers)
+    try:
+        check_runnable(scen, names)
+    except ScenarioError as exc:
+        raise click.ClickException(str(exc)) from exc
+    sensors = SensorConfig(
+        gps_hz=gps_hz,
+        gps_noise_m=gps_noise_m,
+        can_hz=can_hz,
+        tyre_hz=tyre_hz,
+        tyre_mu_noise=tyre_noise,
+    )
+    config = RunConfig(dt_s=dt_s, seed=seed, sensors=sensors, progress=not quiet)
+    out_dir = out if out is not None else Path("scenario-runs") / scen.name
+    if out_dir.exists() and not out_dir.is_dir():
+        raise click.BadParameter(f"{out_dir} exists and is not a directory", param_hint="'--out'")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise click.BadParameter(f"cannot create {out_dir}: {exc}", param_hint="'--out'") from exc
+    _execute(scen, names, config, out_dir, quiet)
+
+
+def _execute(
+    scen: Scenario, names: list[str], config: RunConfig, out_dir: Path, quiet: bool
+) -> None:
+    """Run in process and write the outputs."""
+    result = run_scenario(scen, names, config)
+    write_outputs(result, out_dir)
+    if quiet:
+        return
+    summary = summarize(result)
+    base = summary.get("baseline", {}).get("energy_kwh_per_100km")
+    for name, obj in summary.items():
+        energy = obj["energy_kwh_per_100km"]
+        line = (
+            f"{name}: stops {obj['stops']}, red crossings {obj['red_crossings']}, "
+            f"travel {_num(obj['travel_time_s'], 's')}, energy {_num(energy, 'kWh/100 km')}, "
+            f"A.E.C. {_num(obj['aec_kwh_per_100km'], 'kWh/100 km')}"
+        )
+        red = reduction_pct(base, energy) if name != "baseline" else None
+        if red is not None:
+            line += f" ({red:.1f} % less than baseline)"
+        click.echo(line)
+    click.echo(f"wrote {out_dir}")
+
+
+def _num(x: float | None, unit: str) -> str:
+    return "—" if x is None else f"{x:.2f} {unit}"
