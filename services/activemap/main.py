@@ -1,0 +1,136 @@
+"""`tla activemap`: serve the active map of a scenario's road on Zenoh (see `service`).
+
+    tla activemap --map FILE [--db PATH] [--site demo] [--spat-timeout 2.0] [--instance ID]
+                  [--connect EP] [--listen EP] [--zenoh-config FILE] [--mode M] [--multicast]
+
+Everything is checked before anything starts: a bad scenario file, id or database is refused
+with a message naming it (exit code 2, or 1 if the Zenoh session cannot open). SIGINT and
+SIGTERM stop the service cleanly (exit code 0). Counters: `get tla/{site}/stats/activemap/{id}`.
+"""
+
+import logging
+import os
+import re
+import socket
+from pathlib import Path
+
+import click
+import zenoh
+
+from services.activemap.core import DEFAULT_SPAT_TIMEOUT_S, ActiveMap, MapConfig
+from services.activemap.service import SERVICE, ActiveMapService
+from services.activemap.store import MapStore, StoreError, default_db_path
+from services.common.runner import run_until_signalled
+from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
+from services.contract import InvalidIdError, check_id, keys
+from services.contract.scenario import Scenario, ScenarioError, load_scenario
+
+log = logging.getLogger("tla.activemap")
+
+
+def default_instance() -> str:
+    """`<host>-<pid>`, made a valid id."""
+    host = re.sub(r"[^A-Za-z0-9_-]+", "-", socket.gethostname()).strip("-")[:60] or "host"
+    return f"{host}-{os.getpid()}"
+
+
+def load_map(path: Path) -> Scenario:
+    """The scenario at `path`, or `click.BadParameter` naming what is wrong with it."""
+    try:
+        return load_scenario(path)
+    except ScenarioError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--map'") from exc
+
+
+def open_store(path: str | Path) -> MapStore:
+    """The database at `path`, or `click.BadParameter`."""
+    try:
+        return MapStore(path)
+    except StoreError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--db'") from exc
+
+
+def check_cli_id(value: str, option: str) -> str:
+    """`value` if it is a valid id, else `click.BadParameter` for `option`."""
+    try:
+        return check_id(value, option.lstrip("-") + " id")
+    except InvalidIdError as exc:
+        raise click.BadParameter(str(exc), param_hint=f"'{option}'") from exc
+
+
+def run_activemap(
+    scenario: Scenario,
+    store: MapStore,
+    settings: ZenohSettings,
+    *,
+    site: str,
+    instance: str,
+    config: MapConfig,
+) -> None:
+    """Open the Zenoh session and serve until SIGINT/SIGTERM; closes the store and session."""
+    try:
+        core = ActiveMap.from_scenario(scenario, config)
+        try:
+            session = zenoh.open(build_config(settings))
+        except zenoh.ZError as exc:
+            raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+        with session:
+            log.info(
+                "Zenoh session %s (mode %s, listen %s, connect %s); map of %s from %s",
+                session.info.zid(),
+                settings.mode,
+                ", ".join(settings.listen) or "-",
+                ", ".join(settings.connect) or "-",
+                site,
+                scenario.name,
+            )
+            service = ActiveMapService(session, core, store, site=site, instance=instance)
+            run_until_signalled(service.run)
+    finally:
+        store.close()
+
+
+@click.command()
+@click.option(
+    "--map",
+    "map_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="Scenario file with the static road, signals and friction.",
+)
+@click.option("--db", default=None, help="SQLite database (default: user data dir).")
+@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@click.option(
+    "--spat-timeout",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=DEFAULT_SPAT_TIMEOUT_S,
+    show_default=True,
+    help="A signal is stale when its newest SPaT is older than this (message time), s.",
+)
+@click.option("--instance", default=None, help="Instance id (default: <host>-<pid>).")
+@zenoh_options
+def activemap(
+    *,
+    map_file: Path,
+    db: str | None,
+    site: str,
+    spat_timeout: float,
+    instance: str | None,
+    zenoh_settings: ZenohSettings,
+) -> None:
+    """Serve the active map (road, SPaT, friction, speed limits) of a scenario on Zenoh."""
+    site = check_cli_id(site, "--site")
+    instance = check_cli_id(instance or default_instance(), "--instance")
+    scenario = load_map(map_file)
+    store = open_store(db if db is not None else default_db_path(site))
+    run_activemap(
+        scenario,
+        store,
+        zenoh_settings,
+        site=site,
+        instance=instance,
+        config=MapConfig(spat_timeout_s=spat_timeout),
+    )
+
+
+__all__ = ["SERVICE", "activemap", "run_activemap"]
