@@ -106,7 +106,8 @@ class ActiveMap:
         return list(self.spat.sites)
 
     def on_spat(self, update: SpatUpdate) -> None:
-        """Accept a SPaT update (see `spat`); it advances the site clock."""
+        """Accept a SPaT update (see `spat`); it advances the site clock, and its
+        `received_at` is the site clock once it is accepted (message time, like everything)."""
         self.clock.check(update.timestamp)
         self.spat.validate(update)
         received_at = self.clock.advance(update.timestamp)

@@ -34,12 +34,12 @@ def default_instance() -> str:
     return f"{host}-{os.getpid()}"
 
 
-def load_map(path: Path) -> Scenario:
-    """The scenario at `path`, or `click.BadParameter` naming what is wrong with it."""
+def load_map(path: Path, option: str = "--map") -> Scenario:
+    """The scenario at `path`, or `click.BadParameter` (for `option`) naming what is wrong."""
     try:
         return load_scenario(path)
     except ScenarioError as exc:
-        raise click.BadParameter(str(exc), param_hint="'--map'") from exc
+        raise click.BadParameter(str(exc), param_hint=f"'{option}'") from exc
 
 
 def open_store(path: str | Path) -> MapStore:

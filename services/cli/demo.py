@@ -41,7 +41,7 @@ log = logging.getLogger("tla.demo")
 )
 def demo(scenario_file: Path, listen: tuple[str, ...]) -> None:
     """Run the demo (for now: only the active map) until Ctrl-C."""
-    scenario = load_map(scenario_file)
+    scenario = load_map(scenario_file, "--scenario")
     try:
         settings = ZenohSettings(listen=list(listen))
     except ValueError as exc:

@@ -62,8 +62,8 @@ class Process:
             time.sleep(0.02)
         raise AssertionError(f"no line with {text!r}; stderr:\n{''.join(self.lines)}")
 
-    def interrupt(self, timeout_s: float = 15.0) -> int:
-        self.proc.send_signal(signal.SIGINT)
+    def interrupt(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> int:
+        self.proc.send_signal(sig)
         code = self.proc.wait(timeout_s)
         self._reader.join(5.0)
         return code
@@ -179,7 +179,8 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
         assert name in result.stderr
 
 
-def test_demo_starts_the_active_map_and_stops_on_sigint(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_demo_starts_the_active_map_and_stops_on_a_signal(tmp_path: Path, sig: int) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     proc = Process(["demo", "--listen", endpoint], clean_env(tmp_path))
     try:
@@ -188,7 +189,21 @@ def test_demo_starts_the_active_map_and_stops_on_sigint(tmp_path: Path) -> None:
         proc.wait_for_line("serving site demo")
         with client(endpoint) as session:
             assert len(get_map(session, "tla/demo/map/signal/*", want=4)) == 4
-        assert proc.interrupt() == 0
+        assert proc.interrupt(sig) == 0
+        assert any("stopped" in line for line in proc.lines)
     finally:
         proc.kill()
     assert not (tmp_path / "data").exists()  # the demo writes no database
+
+
+def test_demo_refuses_a_bad_scenario(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [str(TLA), "demo", "--scenario", str(tmp_path / "missing.json")],
+        env=clean_env(tmp_path),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert "--scenario" in result.stderr and "cannot read scenario" in result.stderr

@@ -20,7 +20,9 @@ def zenoh_pair() -> Iterator[tuple[zenoh.Session, zenoh.Session]]:
     """(server, client): the server listens on a free loopback port, the client connects."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     server = zenoh.open(build_config(ZenohSettings(listen=[endpoint])))
-    client = zenoh.open(build_config(ZenohSettings(connect=[endpoint])))
+    conf = build_config(ZenohSettings(connect=[endpoint]))
+    conf.insert_json5("scouting/delay", "0")  # do not wait 0.5 s for peers to scout
+    client = zenoh.open(conf)
     try:
         yield server, client
     finally:
