@@ -10,10 +10,13 @@ Choices where SCENARIOS.md is silent (documented here and tested):
 - a signal must lie strictly inside the road (0 < s_m < length_m), ids must be unique;
 - friction spans must lie inside the road and satisfy from_m < to_m; where no span covers a
   point, `DEFAULT_MU` (0.9, dry asphalt) applies;
-- a vehicle must enter inside the road (0 <= start_s_m < length_m).
+- a vehicle must enter inside the road (0 <= start_s_m < length_m);
+- a polyline must start at the origin (the origin is the position of abscissa 0), within
+  `POLYLINE_ORIGIN_TOLERANCE_M`, and have no repeated consecutive vertices.
 """
 
 import json
+import math
 from pathlib import Path
 from typing import Any, Self
 
@@ -23,6 +26,9 @@ from services.contract.ids import Id
 from services.contract.models import MU_MAX, FixedTimePlan, LatLon, PlanPhase
 
 DEFAULT_MU = 0.9
+POLYLINE_ORIGIN_TOLERANCE_M = 1.0
+"""How far a polyline's first vertex may be from the scenario origin, m."""
+_M_PER_DEG = 111_320.0
 KMH = 1.0 / 3.6
 """m/s per km/h."""
 
@@ -154,7 +160,7 @@ class Scenario(_Spec):
     @model_validator(mode="after")
     def _inside_road(self) -> Self:
         length = self.road.length_m
-        problems: list[str] = []
+        problems: list[str] = self._polyline_problems()
         for k, sig in enumerate(self.signals):
             if sig.s_m >= length:
                 problems.append(f"signals[{k}].s_m: {sig.s_m} m is outside the road (0, {length})")
@@ -173,6 +179,29 @@ class Scenario(_Spec):
         if problems:
             raise ValueError("; ".join(problems))
         return self
+
+    def _polyline_problems(self) -> list[str]:
+        """The polyline starts at the origin and never repeats a vertex (equirectangular
+        distances, ample for metre-scale tolerances)."""
+        points = self.road.polyline or []
+        problems: list[str] = []
+
+        def dist_m(a: tuple[float, float], b: tuple[float, float]) -> float:
+            dn = (b[0] - a[0]) * _M_PER_DEG
+            de = (b[1] - a[1]) * _M_PER_DEG * math.cos(math.radians(a[0]))
+            return math.hypot(de, dn)
+
+        if points:
+            gap = dist_m((self.origin.lat, self.origin.lon), points[0])
+            if gap > POLYLINE_ORIGIN_TOLERANCE_M:
+                problems.append(
+                    f"road.polyline[0]: {list(points[0])} is {gap:.1f} m from the origin "
+                    f"[{self.origin.lat}, {self.origin.lon}]; the polyline must start there"
+                )
+        for k in range(1, len(points)):
+            if dist_m(points[k - 1], points[k]) < 1e-3:
+                problems.append(f"road.polyline[{k}]: repeats the previous vertex")
+        return problems
 
     def mu_at(self, s_m: float) -> float:
         """Scenario friction at abscissa `s_m` (the last matching span wins)."""

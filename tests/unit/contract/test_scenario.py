@@ -119,6 +119,14 @@ def test_polyline_road_loads(tmp_path: Path, paper_data: dict[str, Any]) -> None
     assert s.road.polyline == [tuple(p) for p in line]
 
 
+def test_polyline_may_start_within_a_metre_of_the_origin(
+    tmp_path: Path, paper_data: dict[str, Any]
+) -> None:
+    line = [[45.503004, 9.156], [45.504, 9.157]]  # 0.45 m north of the origin
+    s = _load(tmp_path, _edit(paper_data, (("road", "polyline"), line)))
+    assert s.road.polyline is not None and len(s.road.polyline) == 2
+
+
 def test_signals_by_s(tmp_path: Path, paper_data: dict[str, Any]) -> None:
     shuffled = list(reversed(paper_data["signals"]))
     s = _load(tmp_path, _edit(paper_data, (("signals",), shuffled)))
@@ -207,6 +215,16 @@ INVALID: list[tuple[str, list[tuple[Path_, Any]], list[str]]] = [
         ["road", "polyline[1]"],
     ),
     ("one-point polyline", [(("road", "polyline"), [[45.5, 9.1]])], ["road.polyline"]),
+    (
+        "polyline elsewhere",
+        [(("road", "polyline"), [[45.504, 9.156], [45.505, 9.156]])],
+        ["road.polyline[0]", "111.3 m from the origin"],
+    ),
+    (
+        "repeated vertex",
+        [(("road", "polyline"), [[45.503, 9.156], [45.504, 9.157], [45.504, 9.157]])],
+        ["road.polyline[2]: repeats"],
+    ),
     ("heading", [(("road", "heading_deg"), 400.0)], ["road.heading_deg"]),
     ("min speed above limit", [(("road", "min_speed_kmh"), 60.0)], ["road", "min_speed_kmh"]),
     ("bad road id", [(("road", "id"), "main road")], ["road.id"]),
