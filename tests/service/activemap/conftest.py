@@ -41,16 +41,23 @@ def start_map(
     """Start the active map of the paper road (database in tmp_path unless given)."""
     running: list[RunningMap] = []
 
-    def start(db: Path | None = None, spat_timeout_s: float = 2.0) -> RunningMap:
+    def start(
+        db: Path | None = None, spat_timeout_s: float = 2.0, friction_interval_s: float = 0.05
+    ) -> RunningMap:
         conf = build_config(ZenohSettings(connect=[client.endpoint]))
         conf.insert_json5("scouting/delay", "0")  # do not wait 0.5 s for peers to scout
         session = zenoh.open(conf)
         store = MapStore(db or tmp_path / "activemap.db")
         core = ActiveMap.from_scenario(paper_scenario, MapConfig(spat_timeout_s=spat_timeout_s))
         service = ActiveMapService(
-            session, core, store, site=SITE, instance=INSTANCE, tick_s=0.05,
-            friction_interval_s=0.05,
-        )  # fmt: skip
+            session,
+            core,
+            store,
+            site=SITE,
+            instance=INSTANCE,
+            tick_s=0.05,
+            friction_interval_s=friction_interval_s,
+        )
         runner = BackgroundService(service.run, "activemap").start()
         handle = RunningMap(service, runner, session, store)
         running.append(handle)

@@ -1,6 +1,9 @@
 """The active map over real Zenoh: two sessions in this process on loopback, multicast off."""
 
+import itertools
 import json
+import queue
+import time
 from collections.abc import Callable
 
 import pytest
@@ -16,6 +19,7 @@ from services.contract import (
     SpeedLimitUpdate,
     SpeedLimitZone,
     TyreSample,
+    decode,
     keys,
 )
 from services.contract.scenario import KMH, Scenario
@@ -137,6 +141,33 @@ def test_tyre_reports_lower_the_friction_where_they_were(
     assert client.stats().accepted["vehicle-tyre"] == 10
     assert client.get(FRICTION_KEY, FrictionProfile)[FRICTION_KEY] == profile
     assert running.service.counters.rejected("vehicle-tyre") == 1
+
+
+def test_friction_publications_are_rate_limited_but_not_lost(
+    client: Client, start_map: StartMap, paper_scenario: Scenario
+) -> None:
+    start_map(friction_interval_s=0.4)
+    client.drain()
+    for k in range(40):
+        put_model(client.session, TYRE_KEY, tyre(paper_scenario, 55.0, 0.3, 100.0 + 0.01 * k))
+    profiles: list[tuple[float, FrictionProfile]] = []
+    deadline = time.monotonic() + 1.0
+    while time.monotonic() < deadline:
+        try:
+            sample = client.published.get(timeout=0.05)
+        except queue.Empty:
+            continue
+        if str(sample.key_expr) == FRICTION_KEY:
+            profile = decode(FrictionProfile, sample.payload.to_bytes(), str(sample.encoding))
+            profiles.append((time.monotonic(), profile))
+    # The first report publishes at once, the rest wait for the 0.4 s interval: no more than
+    # one publication per interval, and the last one holds every report.
+    assert 2 <= len(profiles) <= 3
+    gaps = [b - a for (a, _), (b, _) in itertools.pairwise(profiles)]
+    assert all(gap >= 0.3 for gap in gaps), gaps
+    last = profiles[-1][1]
+    assert last.cells[0].updated_at == pytest.approx(100.39)
+    assert last.cells[0].confidence == pytest.approx(36 / 37, abs=1e-3)
 
 
 def test_speed_limit_zones_republish_the_road(
