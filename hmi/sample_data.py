@@ -146,3 +146,95 @@ class CorridorSample:
                 "compute_ms": 1.5,
             }
         )
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Part of a scripted drive: accelerate at `accel_mps2` towards `v_target_mps` until drive
+    time `until_s`; the advisory says `warning` while the speed is still changing."""
+
+    until_s: float
+    accel_mps2: float
+    v_target_mps: float
+    warning: str
+
+
+PAPER_LEGS: tuple[Leg, ...] = (
+    Leg(10.0, 0.3, 13.9, "green"),  # speed up to 50 km/h: TL2 at 650 m is green at ~48 s
+    Leg(50.0, 0.0, 13.9, "none"),
+    Leg(61.0, -0.4, 9.5, "red"),  # slow down: TL3 at 1000 m turns green at 80 s
+    Leg(82.0, 0.0, 9.5, "none"),
+    Leg(89.0, -0.3, 7.5, "red"),  # slow down: TL4 at 1350 m turns green at 125 s
+    Leg(1e9, 0.0, 7.5, "none"),
+)
+"""An illustrative drive along the paper corridor entering at 40 km/h at t = 0 — green first
+(speed up for the second light), red later (slow for the third and fourth), as the paper's
+advised driver does. Made up for pictures and tests; not computed by MTLA."""
+
+
+@dataclass(frozen=True)
+class DriveState:
+    """Where a scripted vehicle is at drive time `t_s`: abscissa m, speed m/s, accel m/s^2,
+    the warning and reference speed its advisory carries."""
+
+    t_s: float
+    s_m: float
+    v_mps: float
+    a_mps2: float
+    warning: str
+    v_ref_mps: float
+
+
+class ScriptedDrive:
+    """A vehicle following `legs` from `v0_mps` at `s0_m`, integrated at `dt_s` (Euler)."""
+
+    def __init__(
+        self,
+        legs: Sequence[Leg] = PAPER_LEGS,
+        *,
+        v0_mps: float = 40.0 / 3.6,
+        s0_m: float = 0.0,
+        length_m: float = 1500.0,
+        dt_s: float = 0.1,
+    ) -> None:
+        self.dt_s = dt_s
+        self.states: list[DriveState] = []
+        t, s, v = 0.0, s0_m, v0_mps
+        k = 0
+        while s <= length_m and k < len(legs):
+            leg = legs[k]
+            if t >= leg.until_s:
+                k += 1
+                continue
+            gap = leg.v_target_mps - v
+            a = 0.0 if abs(gap) < 1e-9 else leg.accel_mps2
+            warning = leg.warning if abs(gap) > 0.05 else "none"
+            self.states.append(DriveState(t, s, v, a, warning, leg.v_target_mps))
+            v_next = v + a * dt_s
+            if (gap > 0 and v_next > leg.v_target_mps) or (gap < 0 and v_next < leg.v_target_mps):
+                v_next = leg.v_target_mps
+            s += 0.5 * (v + v_next) * dt_s
+            v = v_next
+            t += dt_s
+
+    @property
+    def duration_s(self) -> float:
+        """Drive time when the vehicle leaves the road, s."""
+        return self.states[-1].t_s if self.states else 0.0
+
+    def at(self, t_s: float) -> DriveState | None:
+        """The state at drive time `t_s` (s), or None before the start or after the road."""
+        k = round(t_s / self.dt_s)
+        return self.states[k] if 0 <= k < len(self.states) else None
+
+    def profile(self, t_s: float, horizon_s: float = 20.0, dt_s: float = 0.5) -> Profile | None:
+        """The drive's own next `horizon_s` as an NMPC-like `Profile` (speeds every `dt_s`)."""
+        v: list[float] = []
+        a: list[float] = []
+        for j in range(round(horizon_s / dt_s) + 1):
+            st = self.at(t_s + j * dt_s)
+            if st is None:
+                break
+            v.append(st.v_mps)
+            a.append(st.a_mps2)
+        return Profile(dt_s=dt_s, v_mps=v, a_mps2=a) if len(v) >= 2 else None
