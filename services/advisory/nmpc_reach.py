@@ -1,0 +1,124 @@
+"""Kinematic reach of the NMPC's model: how far the vehicle can (or must) go (pure, no CasADi).
+
+The OCP of eq. ProbFormulation is, kinematically, a triple integrator (s, v, a) driven by the
+jerk j with ``j_min <= j <= j_max``, ``a_lo <= a <= a_hi`` (the force limits divided by the mass,
+and a_max) and ``v >= 0``. The state-constraint generator ("Red Check" / "Green Check", flow
+charts FlowChart_SC_3/4) uses two closed-form bounds of that model to decide when a flow-chart
+bound cannot be met from the current state (see `nmpc_constraints`):
+
+- `stop_distance_m`: the shortest distance in which the vehicle comes to rest (v = 0, a = 0)
+  from (v0, a0): brake with j_min down to a peak deceleration (at most |a_lo|), hold it, then
+  release with j_max so that v and a reach zero together (the time-optimal jerk-limited stop);
+- `max_progress_m`: the farthest it can get in a time tau: j_max until a_hi, then hold a_hi.
+
+Both are the continuous-time optimum; the NMPC switches its jerk only every dt, so callers add
+a margin of one step (`DISCRETE_MARGIN_STEPS` * v * dt) where it matters.
+
+`project_accel` moves a measured acceleration into the set from which the discrete-time OCP is
+feasible at all (a braking vehicle close to rest cannot release its brake before v < 0 with a
+bounded jerk): a documented choice, applied before every solve.
+
+Units: m, s, m/s, m/s², m/s³.
+"""
+
+import math
+from dataclasses import dataclass
+
+DISCRETE_MARGIN_STEPS = 1.0
+"""Safety margin of the closed forms against the dt-switched NMPC, in control steps of travel."""
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """Kinematic limits of the OCP (all finite): jerk j_min < 0 < j_max (m/s³), acceleration
+    a_lo < 0 < a_hi (m/s²)."""
+
+    j_min: float
+    j_max: float
+    a_lo: float
+    a_hi: float
+
+    def __post_init__(self) -> None:
+        if not (self.j_min < 0.0 < self.j_max):
+            raise ValueError(f"need j_min < 0 < j_max, got {self.j_min}, {self.j_max}")
+        if not (self.a_lo < 0.0 < self.a_hi):
+            raise ValueError(f"need a_lo < 0 < a_hi, got {self.a_lo}, {self.a_hi}")
+
+
+def _advance(v: float, a: float, j: float, t: float) -> tuple[float, float, float]:
+    """Distance, final speed and final acceleration after `t` s of constant jerk `j`."""
+    return v * t + a * t * t / 2.0 + j * t**3 / 6.0, v + a * t + j * t * t / 2.0, a + j * t
+
+
+def _stop_phases(v0: float, a0: float, lim: Limits) -> list[tuple[float, float]]:
+    """(jerk, duration) phases of the fastest jerk-limited stop from (v0, a0), see module doc."""
+    if v0 < 0.0:
+        raise ValueError(f"v0 must be >= 0, got {v0}")
+    j1, j2 = -lim.j_min, lim.j_max
+    a0 = max(a0, lim.a_lo)
+    if a0 < 0.0 and v0 <= a0 * a0 / (2.0 * j2):
+        # Release at once: v(t) = v0 + a0 t + j2 t²/2 reaches 0 at the smaller root.
+        disc = a0 * a0 - 2.0 * j2 * v0
+        return [(j2, (-a0 - math.sqrt(max(disc, 0.0))) / j2)]
+    # Peak deceleration of the triangular profile: v0 + (a0² - ap²)/(2 j1) - ap²/(2 j2) = 0.
+    ap = -math.sqrt((v0 + a0 * a0 / (2.0 * j1)) / (1.0 / (2.0 * j1) + 1.0 / (2.0 * j2)))
+    hold = 0.0
+    if ap < lim.a_lo:
+        ap = lim.a_lo
+        dv1 = (a0 * a0 - ap * ap) / (2.0 * j1)
+        dv3 = -ap * ap / (2.0 * j2)
+        hold = max(-(v0 + dv1 + dv3) / ap, 0.0)
+    return [(-j1, (a0 - ap) / j1), (0.0, hold), (j2, -ap / j2)]
+
+
+def min_progress_m(v0: float, a0: float, tau: float, lim: Limits) -> float:
+    """Shortest distance covered in `tau` s (inf allowed) from speed `v0` >= 0 and acceleration
+    `a0`, following the fastest stop and then standing still, m.
+
+    If the vehicle brakes so hard that it cannot release before stopping
+    (v0 < a0² / (2 j_max), a0 < 0), the release starts at once (the state is outside the OCP's
+    feasible set; see `project_accel`).
+    """
+    dist, v, a = 0.0, v0, max(a0, lim.a_lo)
+    left = tau
+    for jerk, dur in _stop_phases(v0, a0, lim):
+        step = min(dur, left)
+        if step <= 0.0:
+            break
+        d, v, a = _advance(v, a, jerk, step)
+        dist += d
+        left -= step
+    return dist
+
+
+def stop_distance_m(v0: float, a0: float, lim: Limits) -> float:
+    """Shortest distance to rest (v = 0, a = 0) from speed `v0` >= 0 and acceleration `a0`, m."""
+    return min_progress_m(v0, a0, math.inf, lim)
+
+
+def max_progress_m(v0: float, a0: float, tau: float, lim: Limits) -> float:
+    """Farthest distance covered in `tau` s from (v0, a0): j_max until a_hi, then a_hi, m."""
+    if tau <= 0.0:
+        return 0.0
+    a0 = min(a0, lim.a_hi)
+    t1 = min(tau, (lim.a_hi - a0) / lim.j_max)
+    d1, v, a = _advance(v0, a0, lim.j_max, t1)
+    d2, v, _ = _advance(v, a, 0.0, tau - t1)
+    return d1 + d2
+
+
+def recoverable_min_accel(v0: float, j_max: float, dt: float) -> float:
+    """Lowest acceleration (<= 0) from which the dt-switched jerk can bring a back to 0 before
+    the speed `v0` turns negative, m/s².
+
+    With a whole number n of steps of uniform jerk from a0 to 0, v_n = v0 + a0·n·dt/2 and
+    n·dt <= -a0/j_max + dt; requiring v_n >= 0 gives a0²/(2 j_max) - a0·dt/2 - v0 <= 0.
+    """
+    v0 = max(v0, 0.0)
+    return j_max * (dt / 2.0 - math.sqrt(dt * dt / 4.0 + 2.0 * v0 / j_max))
+
+
+def project_accel(a0: float, v0: float, lim: Limits, dt: float) -> float:
+    """`a0` moved into ``[max(a_lo, recoverable_min_accel), a_hi]``, m/s² (see module doc)."""
+    lo = max(lim.a_lo, recoverable_min_accel(v0, lim.j_max, dt))
+    return min(max(a0, lo), lim.a_hi)
