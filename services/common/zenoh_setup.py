@@ -5,7 +5,8 @@ Common flags (every service's CLI adds them with `zenoh_options`):
     --connect EP       endpoint to connect to (repeatable), e.g. tcp/127.0.0.1:7447
     --listen EP        endpoint to listen on (repeatable)
     --zenoh-config F   a Zenoh JSON5 configuration file, applied first
-    --mode M           peer | client | router (default peer)
+    --mode M           peer | client | router (default peer); also --zenoh-mode, the only
+                       spelling on commands whose --mode is the advice mode (advisory, demo)
     --multicast        enable multicast scouting (off by default)
 
 The same settings come from the environment: `TLA_CONNECT` / `TLA_LISTEN` (comma-separated or a
@@ -17,7 +18,7 @@ accident; with neither `--connect` nor `--listen` a peer sees only itself.
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar, overload
 
 import click
 import zenoh
@@ -116,8 +117,24 @@ def settings_from_cli(
         raise click.BadParameter(str(exc)) from exc
 
 
-def zenoh_options(func: F) -> F:
-    """Add the common Zenoh flags to a click command; the command receives `zenoh_settings`."""
+@overload
+def zenoh_options(func: F, *, mode_alias: bool = True) -> F: ...
+@overload
+def zenoh_options(func: None = None, *, mode_alias: bool = True) -> Callable[[F], F]: ...
+def zenoh_options(func: F | None = None, *, mode_alias: bool = True) -> F | Callable[[F], F]:
+    """Add the common Zenoh flags to a click command; the command receives `zenoh_settings`.
+
+    The Zenoh mode is `--zenoh-mode` on every command, and also `--mode` unless
+    `mode_alias=False` — for the commands whose `--mode` is the advice mode (`tla advisory`,
+    `tla demo`: `--mode mtla|nmpc`). Use as `@zenoh_options` or `@zenoh_options(mode_alias=False)`.
+    """
+    if func is None:
+
+        def decorate(f: F) -> F:
+            return zenoh_options(f, mode_alias=mode_alias)
+
+        return decorate
+    mode_names = ("--mode", "--zenoh-mode") if mode_alias else ("--zenoh-mode",)
     options = [
         click.option(
             "--connect",
@@ -138,7 +155,8 @@ def zenoh_options(func: F) -> F:
             help="Zenoh JSON5 configuration file.",
         ),
         click.option(
-            "--mode",
+            *mode_names,
+            "zenoh_mode",
             type=click.Choice(["peer", "client", "router"]),
             default=None,
             help="Zenoh mode (default peer).",
@@ -153,11 +171,11 @@ def zenoh_options(func: F) -> F:
         connect: tuple[str, ...],
         listen: tuple[str, ...],
         zenoh_config: Path | None,
-        mode: str | None,
+        zenoh_mode: str | None,
         multicast: bool | None,
         **kwargs: Any,
     ) -> Any:
-        settings = settings_from_cli(connect, listen, zenoh_config, mode, multicast)
+        settings = settings_from_cli(connect, listen, zenoh_config, zenoh_mode, multicast)
         return func(*args, zenoh_settings=settings, **kwargs)
 
     wrapper.__name__ = func.__name__

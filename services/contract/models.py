@@ -45,6 +45,7 @@ class Reason(StrEnum):
     STALE_SPAT = "stale-spat"
     NO_FEASIBLE = "no-feasible"
     OFF_ROAD = "off-road"
+    NO_MAP = "no-map"
     SOLVER_FAILED = "solver-failed"
     DEADLINE = "deadline"
 
