@@ -277,3 +277,74 @@ class Feeder:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(5.0)
+
+
+class SimClock:
+    """A simulated site clock for publishers: starts at `t0` s and runs in real time."""
+
+    def __init__(self, t0: float = 0.0) -> None:
+        self.t0 = t0
+        self.start = time.monotonic()
+
+    def now(self) -> float:
+        """Site time now, s."""
+        return self.t0 + (time.monotonic() - self.start)
+
+
+class LiveVehicle:
+    """Publishes the map each second and, at 10 Hz, a vehicle's GPS, CAN and an advisory
+    whose `warning` and `reason` the test sets."""
+
+    def __init__(
+        self,
+        site: HmiSite,
+        corridor: CorridorSample,
+        clock: SimClock,
+        vehicle_id: str,
+        *,
+        s0_m: float = 100.0,
+        v_mps: float = 11.0,
+    ) -> None:
+        self.site, self.corridor, self.clock = site, corridor, clock
+        self.vehicle_id, self.s0_m, self.v_mps = vehicle_id, s0_m, v_mps
+        self.warning, self.reason = "none", "ok"
+        self.t_start = clock.now()
+        self.paused = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def s_at(self, t: float) -> float:
+        """Abscissa at site time `t`, m (constant speed from `s0_m`)."""
+        return min(self.s0_m + self.v_mps * (t - self.t_start), self.corridor.road.length_m)
+
+    def _run(self) -> None:
+        next_map = 0.0
+        while not self._stop.wait(0.1):
+            if self.paused.is_set():
+                continue
+            t = self.clock.now()
+            if t >= next_map:
+                self.site.publish(self.corridor.road, self.corridor.friction(t))
+                self.site.publish(*self.corridor.signal_states(t))
+                next_map = t + 1.0
+            s = self.s_at(t)
+            c = self.corridor
+            self.site.publish(
+                c.gps(self.vehicle_id, t, s, self.v_mps),
+                c.can(self.vehicle_id, t, self.v_mps),
+                c.advisory(
+                    self.vehicle_id,
+                    t,
+                    s,
+                    self.warning,
+                    reason=self.reason,
+                    v_mps=self.v_mps,
+                    v_ref_mps=self.v_mps + (2.0 if self.warning == "green" else -2.0),
+                ),
+            )
+
+    def stop(self) -> None:
+        """Stop publishing."""
+        self._stop.set()
+        self._thread.join(2.0)
