@@ -30,8 +30,9 @@ Choices where the paper is silent (issue 3 (a)-(e); each is tested):
     closest to v; "efficiency": the highest. Either is taken `v_ref_inset_mps` inside the interval
     (at most half its width), so that a driver following it ends inside, not on the edge.
 (c) first light impossible in every green considered: a red warning, reason `no-feasible`,
-    v_ref = 0 and a_ref = -v^2 / (2 d) (the uniform deceleration that stops at the line, d = l_1
-    less `stop_gap_m` so that the front halts before it, not on it), never more than friction
+    v_ref = 0 and a_ref = -v^2 / (2 d) (the uniform deceleration that halts at the stop point
+    d = l_1 - `stop_gap_m`, so that the front stops before the line, not on it; within the gap:
+    the larger of the comfortable deceleration and v^2 / (2 l_1)), never more than friction
     allows (`friction_safety`·μ·g). It may exceed the comfort limit when
     the driver is already late. *Committed vehicle*: if stopping would need more than the
     comfortable deceleration and, at its current speed, the vehicle clears the line before the
@@ -44,8 +45,9 @@ Choices where the paper is silent (issue 3 (a)-(e); each is tested):
       least `entry_width_mps` wide and its manoeuvre within `entry_factor` (90 %) of the limits,
       so a plan on the edge of feasibility (noise in v, a limit just reached) does not flip on and
       off. Not adopting a marginal new plan is safe (the others stand); dropping an infeasible
-      plan is never delayed. (The width is waived at the first light when its minimum speed had
-      to be lowered to the reachable one, so that a vehicle at the stop line is told to go.);
+      plan is never delayed. (The width is waived at the first light when the highest speed
+      reachable there is what bounds v_adm — a slow vehicle close to the line, e.g. standing
+      at it when the light turns green — or it would never be told to go.);
     - a warning turns off only when v is `dead_band_mps` inside v_adm (at most the inset); until
       then, while v is admissible, the previous warning is kept with v_ref the inset point, if
       that still points the same way (else the warning goes off);
@@ -58,6 +60,10 @@ Choices where the paper is silent (issue 3 (a)-(e); each is tested):
     - `previous` counts for hysteresis only if at most `hysteresis_max_age_s` older than t.
 (e) a light whose SPaT is stale or unknown gets no plan through it; if it is the first light the
     result is warning none, reason `stale-spat`, no v_ref.
+(f) the plan ends at the last light it can pass; the next light may well be red when the
+    vehicle gets there, so v_adm is capped to the speed from which the vehicle can still stop
+    before it with the comfortable deceleration (and friction): ``sqrt(2 d (gap - stop_gap_m))``
+    — unless that empties v_adm (lights a few metres apart), where the paper's plan stands.
 Also: the minimum speed a plan may target is ``max(min_pass_speed_mps, min(v_min_road,
 v_limit))``; at the first light it is lowered to the highest speed reachable there (a vehicle
 starting from the stop line cannot reach 20 km/h in 3 m, but must still be told to go). Speed
@@ -121,8 +127,7 @@ class MtlaParams:
     hysteresis_max_age_s: float = 1.0
     """`previous` older than this is ignored for hysteresis (not for the activation latch), s"""
     stop_gap_m: float = 1.0
-    """the stop advice aims to halt this far before the stop line (half the distance left
-    when closer than twice this), m"""
+    """the stop advice aims to halt this far before the stop line, m"""
     window_cap_s: float = 3600.0
     """open-ended green windows end this long after t, s (J2735: "more than an hour")"""
 
@@ -337,10 +342,8 @@ def advise_mtla(  # noqa: PLR0917 (the agreed interface)
             v_hi = target_speed_for_time(l1, li, v, t_lo) if t_lo > 0.0 else INF
             # Intersection Check (eq. VminInters), v_adm,0 = [v_min, v_limit].
             floor = vmin_i
-            need_width = 0.0 if full else entry_width
             if not planned and floor > r_hi:  # first light: lower v_min to what is reachable
                 floor = r_hi
-                need_width = 0.0
             lo = max(lo_prev, v_lo, floor)
             hi = min(hi_prev, v_hi, lim_i)
             if lo > hi or hi <= 0.0:
@@ -349,6 +352,7 @@ def advise_mtla(  # noqa: PLR0917 (the agreed interface)
             if lo <= v <= hi:
                 r_lo, r_hi = r_lo_full, r_hi_full
             lo = max(lo, r_lo)
+            need_width = 0.0 if full or (not planned and r_hi < hi) else entry_width
             hi = min(hi, r_hi)
             if hi - lo < need_width or hi <= 0.0:
                 continue
@@ -364,6 +368,16 @@ def advise_mtla(  # noqa: PLR0917 (the agreed interface)
         if first_stale:
             return _no_advice(True, Reason.STALE_SPAT, t, s, v)
         return _stop_or_commit(params=params, wa=first_windows, l1=l1, a_fric=a_fric, t=t, s=s, v=v)
+    k_next = k0 + len(planned)
+    if k_next < len(lights):  # (f) stay able to stop before the first light not planned
+        s_k, s_next = planned[-1][1], lights[k_next].s_m
+        a_stop = min(
+            params.d_comfort_mps2,
+            params.friction_safety * corridor.mu.min_over(s_k, s_next) * G_MPS2,
+        )
+        cap = math.sqrt(2.0 * a_stop * max(s_next - s_k - params.stop_gap_m, 0.0))
+        if lo_prev <= cap < hi_prev:
+            hi_prev = cap
     return _advice(
         params=params,
         planned=planned,
@@ -389,7 +403,10 @@ def _stop_or_commit(
 ) -> MtlaResult:
     """Issue (c): the first light cannot be passed on any green considered."""
     gap = params.stop_gap_m
-    d_stop = v * v / (2.0 * (l1 - gap if l1 > 2.0 * gap else 0.5 * l1))
+    if l1 > gap:  # halt at the stop point, gap before the line
+        d_stop = v * v / (2.0 * (l1 - gap))
+    else:  # at or past the stop point: halt now, before the line
+        d_stop = max(v * v / (2.0 * l1), min(params.d_comfort_mps2, a_fric)) if v > 0 else 0.0
     if wa is not None and wa.green_now and v > 0.0 and d_stop > min(params.d_comfort_mps2, a_fric):
         if t + l1 / v < wa.current_green_end:
             return MtlaResult(True, "none", Reason.OK.value, v, 0.0, None, (), 0, t, s, v)

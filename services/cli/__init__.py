@@ -16,6 +16,8 @@ COMMANDS: dict[str, str] = {
     "schema": "services.cli.schema:schema",
     "activemap": "services.activemap.main:activemap",
     "demo": "services.cli.demo:demo",
+    "advise": "services.advisory.cli:advise",
+    "bench": "services.cli.bench:bench",
     "hmi": "hmi.main:hmi",
 }
 
