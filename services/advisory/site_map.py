@@ -67,6 +67,11 @@ class SiteMap:
         with self._lock:
             return self._roads.get(road_id)
 
+    def signal(self, signal_id: str) -> SignalState | None:
+        """The newest state of this signal, as received (not marked stale), if known."""
+        with self._lock:
+            return self._signals.get(signal_id)
+
     def matcher(self) -> MapMatcher:
         """A map matcher over every known road."""
         return self._current().matcher
