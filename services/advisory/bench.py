@@ -3,7 +3,8 @@
 The states are a fixed pseudo-random mix on the paper's road (`scenarios/paper-corridor-4tl.json`):
 abscissa before the first light (so four lights are ahead), speed 0-50 km/h, time over one
 cycle, half of the calls with the previous result (hysteresis path). Each call is timed on its
-own with `time.perf_counter_ns`; `calls_per_s` is calls over their summed time.
+own with `time.perf_counter_ns`; `calls_per_s` is calls over their summed time (so one slow call,
+e.g. the process being descheduled on a shared core, counts in full; `p50_us` does not see it).
 """
 
 import json
@@ -64,6 +65,8 @@ def run_mtla_bench(calls: int = 50_000, seed: int = 1) -> dict[str, Any]:
         "calls_per_s": round(calls / total_s, 1) if total_s > 0 else None,
         "p50_us": round(statistics.median(durations) / 1e3, 2),
         "p99_us": round(durations[min(calls - 1, int(0.99 * calls))] / 1e3, 2),
+        "mean_us": round(total_s * 1e6 / calls, 2),
+        "max_us": round(durations[-1] / 1e3, 1),
         "lights_ahead": len(corridor.lights),
         "warnings": warnings,
     }
