@@ -9,16 +9,63 @@
 
 Rates are quantized to the control step: a sensor at `hz` fires every max(1, round(1/(hz·dt)))
 steps, starting at the vehicle's first step. Noise comes from the seeded generator given.
+
+Positions: an exact ENU -> WGS84 conversion (`services.geometry.road.geodetic_from_enu`) costs
+about 0.4 ms, more than the rest of a step. `GeoTable` therefore converts, once per run and
+vectorized (the same fixed-point inverse), the road's centre line every `GEO_TABLE_STEP_M`
+together with the local Jacobian d(lat, lon)/d(east, north); a position is its nearest table
+point plus the Jacobian times the offset (one-metre forward differences). The error is under
+0.2 mm within 25 m of the centre line; a test checks it against the exact conversion.
 """
 
 import math
 from dataclasses import dataclass
 
 import numpy as np
+import pymap3d
 
-from services.contract.models import MU_MAX, CanSample, GpsSample, TyreSample
-from services.geometry.road import RoadGeometry, geodetic_from_enu
+from services.contract.models import MU_MAX, CanSample, GpsSample, LatLon, TyreSample
+from services.geometry.road import RoadGeometry
 from simulator.energy import EnergyModel
+
+GEO_TABLE_STEP_M = 2.0
+"""Spacing of the precomputed centre-line positions, m."""
+
+
+def _geodetic(east: np.ndarray, north: np.ndarray, origin: LatLon) -> tuple[np.ndarray, np.ndarray]:
+    """Vectorized exact inverse of ENU (height 0), as `geodetic_from_enu` does it."""
+    up = np.zeros_like(east)
+    lat, lon, h = pymap3d.enu2geodetic(east, north, up, origin.lat, origin.lon, 0.0)
+    for _ in range(3):
+        up = up - np.asarray(h)
+        lat, lon, h = pymap3d.enu2geodetic(east, north, up, origin.lat, origin.lon, 0.0)
+    return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
+
+
+class GeoTable:
+    """WGS84 positions near a road's centre line (see the module docstring)."""
+
+    def __init__(self, geometry: RoadGeometry, step_m: float = GEO_TABLE_STEP_M) -> None:
+        self.geometry = geometry
+        self.step_m = step_m
+        n = max(2, math.ceil(geometry.length_m / step_m) + 1)
+        s = np.minimum(np.arange(n, dtype=float) * step_m, geometry.length_m)
+        self.east = np.interp(s, geometry.s_at_vertex, geometry.east)
+        self.north = np.interp(s, geometry.s_at_vertex, geometry.north)
+        self.lat, self.lon = _geodetic(self.east, self.north, geometry.origin)
+        lat_e, lon_e = _geodetic(self.east + 1.0, self.north, geometry.origin)
+        lat_n, lon_n = _geodetic(self.east, self.north + 1.0, geometry.origin)
+        self.dlat_de, self.dlon_de = lat_e - self.lat, lon_e - self.lon
+        self.dlat_dn, self.dlon_dn = lat_n - self.lat, lon_n - self.lon
+
+    def latlon(self, s_m: float, east: float, north: float) -> tuple[float, float]:
+        """Latitude and longitude (deg) of the ENU point (`east`, `north`) near abscissa `s_m`."""
+        k = min(max(round(s_m / self.step_m), 0), len(self.east) - 1)
+        de = east - float(self.east[k])
+        dn = north - float(self.north[k])
+        lat = float(self.lat[k]) + de * float(self.dlat_de[k]) + dn * float(self.dlat_dn[k])
+        lon = float(self.lon[k]) + de * float(self.dlon_de[k]) + dn * float(self.dlon_dn[k])
+        return lat, lon
 
 
 @dataclass(frozen=True)
@@ -82,6 +129,7 @@ class Sensors:
         self.geometry = geometry
         self.energy = energy
         self._rng = rng
+        self.geo = GeoTable(geometry)
         self._gps_every = period_steps(config.gps_hz, dt_s)
         self._can_every = period_steps(config.can_hz, dt_s)
         self._tyre_every = period_steps(config.tyre_hz, dt_s)
@@ -115,7 +163,7 @@ class Sensors:
                 motor_speed_radps=omega,
             )
         if step % self._tyre_every == 0:
-            lat, lon = geodetic_from_enu(east, north, self.geometry.origin)
+            lat, lon = self.geo.latlon(s_m, east, north)
             mu_est = mu
             confidence = 1.0
             if cfg.tyre_mu_noise > 0.0:
@@ -138,7 +186,7 @@ class Sensors:
             heading %= 360.0
             if heading >= 360.0:
                 heading = 0.0
-            lat, lon = geodetic_from_enu(east, north, self.geometry.origin)
+            lat, lon = self.geo.latlon(s_m, east, north)
             gps = GpsSample(
                 vehicle_id=self.vehicle_id,
                 timestamp=t_s,

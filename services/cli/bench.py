@@ -10,6 +10,8 @@ import click
 
 BENCHMARKS: dict[str, str] = {
     "mtla": "services.advisory.bench:mtla",
+    "scenario": "simulator.bench:scenario",
+    "sweep": "simulator.bench:sweep",
 }
 
 
