@@ -153,7 +153,7 @@ def create_app(settings: HmiSettings, session: zenoh.Session | None = None) -> F
         try:
             await serve_socket(
                 ws,
-                lambda: hub.site_view().model_dump_json(),
+                hub.site_json,
                 hub.changes,
                 push_hz=settings.push_hz,
                 heartbeat_s=settings.heartbeat_s,

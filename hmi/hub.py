@@ -36,10 +36,22 @@ class Hub:
         self.changes = Changes()
         self.clients: Counter[str] = Counter()
         self.feed_running = False
+        self._site_json: tuple[int, float, str] | None = None
 
     def site_view(self) -> SiteView:
         """The operator snapshot now."""
         return self.state.site_view(self.clock(), self.counters.snapshot())
+
+    def site_json(self, max_age_s: float = 0.1) -> str:
+        """The operator snapshot as JSON, shared by every /ws/site client: rebuilt when the
+        state changed or the cached one is older than `max_age_s` (ages and clocks move)."""
+        now = self.clock()
+        cached = self._site_json
+        if cached is not None and cached[0] == self.changes.version and now - cached[1] < max_age_s:
+            return cached[2]
+        text = self.site_view().model_dump_json()
+        self._site_json = (self.changes.version, now, text)
+        return text
 
     def vehicle_page(self, vehicle_id: str) -> VehiclePage:
         """A driver snapshot now."""

@@ -2,9 +2,10 @@
 
     python -m hmi.screenshots [--out docs/img]
 
-Starts an HMI (`hmi.testing.LiveHmi`), replays 100 s of the paper corridor with four scripted
+Starts an HMI (`hmi.testing.LiveHmi`), replays 100 s of the paper corridor with five scripted
 vehicles (`hmi.testing.Feeder`: one speeding up, one slowing down with an NMPC-like profile,
-one keeping its speed, one without advice) and captures each view with Debian's Chromium.
+one keeping its speed, one without advice, one that stops publishing) and captures each view
+with Debian's Chromium.
 """
 
 import argparse
@@ -32,7 +33,10 @@ SHOTS = (
     ("driver-red.png", "/vehicle/v2", 1024, 768),
     ("driver-phone.png", "/vehicle/ego", 390, 844),
     ("driver-no-advice.png", "/vehicle/v4", 1024, 768),
+    ("driver-stale.png", "/vehicle/v5", 1024, 768),
 )
+STALE = "/vehicle/v5"
+"""A vehicle whose publications stopped just before T_NOW."""
 
 
 def _settle(page: Page, path: str) -> None:
@@ -41,7 +45,8 @@ def _settle(page: Page, path: str) -> None:
             "document.querySelector('tla-time-space').dataset.vehicles >= 3", timeout=10_000
         )
     else:
-        page.wait_for_selector("body[data-stale='false']", timeout=10_000)
+        stale = "true" if path == STALE else "false"
+        page.wait_for_selector(f"body[data-stale='{stale}']", timeout=10_000)
     page.wait_for_timeout(600)
 
 
@@ -55,6 +60,7 @@ def take(out: Path) -> list[Path]:
         ScriptedVehicle("v2", drive, enter_at_s=T_NOW - 55.0, with_profile=True),
         ScriptedVehicle("v3", drive, enter_at_s=T_NOW - 100.0),
         ScriptedVehicle("v4", drive, enter_at_s=T_NOW - 30.0, reason="no-feasible"),
+        ScriptedVehicle("v5", drive, enter_at_s=T_NOW - 40.0, silent_from_s=T_NOW - 1.0),
     ]
     written = []
     with LiveHmi() as site:

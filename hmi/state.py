@@ -61,8 +61,16 @@ from services.geometry import MapMatcher, RoadGeometry
 MAX_LIGHTS_AHEAD = 3
 ADVISED_HORIZON_S = 60.0
 """How far ahead the advised path is drawn, s."""
-TRAJECTORY_MAX_POINTS = 400
-"""Most (t, s) points of one vehicle in a view (thinned evenly)."""
+TRAJECTORY_VIEW_S = 180.0
+"""How far back a vehicle view's trajectory goes, s (the operator diagram shows 120 s)."""
+TRAJECTORY_MAX_POINTS = 360
+"""Most (t, s) points of one vehicle in a view (thinned evenly: one per 0.5 s over 180 s)."""
+
+
+def _rounded(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """(t, s) to 0.01 s and 0.1 m: plenty for a diagram, a third of the JSON."""
+    return [(round(t, 2), round(s, 1)) for t, s in points]
+
 
 NO_ADVISORY = "no-advisory"
 STALE_ADVICE = "stale-advice"
@@ -426,10 +434,14 @@ class SiteState:
             gps=rec.gps,
             can=rec.can,
             lights_ahead=self._lights_ahead(rec, now),
-            trajectory=rec.trajectory.points(t - self.history_s, TRAJECTORY_MAX_POINTS)
+            trajectory=_rounded(
+                rec.trajectory.points(
+                    t - min(self.history_s, TRAJECTORY_VIEW_S), TRAJECTORY_MAX_POINTS
+                )
+            )
             if with_history
             else [],
-            advised_path=path,
+            advised_path=_rounded(path),
             advised_path_kind=kind,
         )
 

@@ -172,6 +172,8 @@ class ScriptedVehicle:
     with_profile: bool = False
     reason: str = "ok"
     """Advisory reason; anything but ok publishes warning none (no advice)."""
+    silent_from_s: float | None = None
+    """Site time from which the vehicle stops publishing (its data goes stale), s."""
 
 
 class Feeder:
@@ -222,7 +224,7 @@ class Feeder:
         """Each vehicle's GPS, CAN and advisory at site time `t` (if on the road)."""
         for sv in self.vehicles:
             st = sv.drive.at(t - sv.enter_at_s)
-            if st is None:
+            if st is None or (sv.silent_from_s is not None and t >= sv.silent_from_s):
                 continue
             profile = sv.drive.profile(st.t_s) if sv.with_profile else None
             publish(

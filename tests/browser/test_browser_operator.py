@@ -50,3 +50,12 @@ def test_operator_draws_the_corridor(page: Page, hmi_site: HmiSite, vehicle: Liv
     health = page.locator("tla-health")
     expect(health).to_contain_text("4/4 fresh", timeout=T)
     expect(page.locator("tla-status")).to_have_attribute("data-status", "live")
+
+
+def test_docs_page_lists_the_api_offline(page: Page, hmi_site: HmiSite) -> None:
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    page.goto(hmi_site.base_url + "/docs")
+    expect(page.locator("#ops")).to_contain_text("/api/vehicles/{vehicle_id}", timeout=T)
+    expect(page.locator("#schemas")).to_contain_text("VehicleView")
+    assert all(u.startswith(hmi_site.base_url) for u in requests), requests

@@ -34,15 +34,16 @@ class TlaVehicleList extends HTMLElement {
           `<td><span class="swatch" style="background:${colour}"></span>` +
           `<a href="/vehicle/${encodeURIComponent(v.vehicle_id)}">${esc(v.vehicle_id)}</a></td>` +
           `<td class="num">${kmh(v.speed_mps)}</td><td class="num">${kmh(v.advised_speed_mps)}</td>` +
-          `<td><span class="chip ${esc(v.warning)}" data-warning="${esc(v.warning)}">${esc(v.warning)}</span></td>` +
-          `<td>${esc(v.reason === "ok" ? ADVICE[v.warning] : reasonText(v.reason))}</td><td class="num">${metres(v.s_m)}</td>` +
+          `<td class="advice" title="${esc(reasonText(v.reason))}"><span class="chip ${esc(v.warning)}" ` +
+          `data-warning="${esc(v.warning)}">${esc(v.reason === "ok" ? ADVICE[v.warning] : v.reason)}</span></td>` +
+          `<td class="num">${metres(v.s_m)}</td>` +
           `<td class="num">${v.stale ? "<b>stale</b> " : ""}${age}</td></tr>`
         );
       })
       .join("");
     this.innerHTML =
-      '<table class="vehicles"><thead><tr><th>vehicle</th><th>km/h</th><th>advised</th>' +
-      "<th>warning</th><th>advice</th><th>s</th><th>age</th></tr></thead>" +
+      '<table class="vehicles"><thead><tr><th>vehicle</th><th class="num">km/h</th><th class="num">advised</th>' +
+      "<th>advice</th><th class=\"num\">s</th><th class=\"num\">age</th></tr></thead>" +
       `<tbody>${rows}</tbody></table>`;
   }
 }
