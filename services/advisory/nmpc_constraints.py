@@ -43,16 +43,20 @@ Choices where the paper is silent (each one tested):
   first `n_green` targets; the green it is passed in is the one of our windows that the target's
   green window (same margin, same clock) overlaps; N_pass = 1 means the current green. No MTLA
   result (None) means it passes nothing.
-- *Infeasible bounds (relaxation by design).* Given the kinematic limits of the OCP (see
-  `nmpc_reach`), a Green Check decision that the current state cannot honour is changed:
-  "beyond after t_close" that cannot be reached even at full acceleration becomes "before after
-  t_close" (``relaxed="cannot-reach"``, as if N_pass > 1); "before after t_close" from which the
-  vehicle cannot come to rest before the line becomes "beyond after t_close" if that is
-  reachable, else "beyond after the unshrunk end of green" if that is reachable
-  (``relaxed="cannot-stop"``); otherwise it is kept (``relaxed="dilemma"``). A red that the
-  vehicle cannot respect is never relaxed into running it (``relaxed="cannot-stop"`` is only
-  reported). What remains infeasible is absorbed by the OCP's exact-penalty slack on the position
-  bounds (stop as close to the line as physics allows), so the OCP is never infeasible.
+- *Infeasible bounds (relaxation by design).* Given the state (v0, a0) and the kinematic limits
+  of the OCP, two witness trajectories of the OCP's own discrete model are computed
+  (`nmpc_reach.stop_witness`, the fastest stop, and `go_witness`, the fastest progress); they
+  decide what can still be done. A Green Check whose shift lies in the horizon takes the first
+  feasible of: the flow chart's decision; if it was "beyond after t_close": beyond after the
+  unshrunk end of green (``relaxed="late-pass"``), else before the line (``"cannot-reach"``, as
+  if N_pass > 1); if it was "before after t_close" and the vehicle cannot come to rest before
+  the line: beyond after t_close, else after the unshrunk end (``"cannot-stop"``, the dilemma
+  zone: too close to stop, close enough to clear). When none is feasible the decision stands
+  (``"dilemma"``). A red the vehicle cannot respect is never turned into running it
+  (``"cannot-stop"`` is reported). Last, any bound that still contradicts a witness is moved to
+  it (s_max up to the fastest stop + `RELAX_M`, s_min down to the fastest progress - `RELAX_M`):
+  the vehicle stops as early as it physically can, and the OCP is never infeasible because of
+  a position bound (`PositionBounds.relaxed`).
 - *Empty intersection* (s_min > s_max at a node, i.e. inconsistent decisions for two lights):
   the upper bound wins (s_min is dropped at that node): never force the vehicle across a line.
 """
@@ -65,12 +69,7 @@ from typing import Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from services.advisory.nmpc_reach import (
-    DISCRETE_MARGIN_STEPS,
-    Limits,
-    max_progress_m,
-    min_progress_m,
-)
+from services.advisory.nmpc_reach import Limits, Witness, go_witness, stop_distance_m, stop_witness
 from services.contract.models import MovementEvent, SignalState
 
 INF = math.inf
@@ -87,7 +86,9 @@ Rule = Literal[
     "before-after",
     "window",
 ]
-Relaxed = Literal["cannot-reach", "cannot-stop", "dilemma"]
+Relaxed = Literal["late-pass", "cannot-reach", "cannot-stop", "dilemma"]
+RELAX_M = 0.02
+"""How far past a witness a relaxed bound is put, m (keeps the feasible set's interior)."""
 
 
 class PlannedPassLike(Protocol):
@@ -169,6 +170,8 @@ class PositionBounds:
     s_min: FloatArray
     s_max: FloatArray
     lights: tuple[LightConstraint, ...]
+    relaxed: bool = False
+    """True if a bound was moved to a witness (it could not be met from this state)"""
 
 
 @dataclass(frozen=True, slots=True)
@@ -293,25 +296,48 @@ def _light_rule(
     return LightConstraint(signal_id, index, s_stop, "red", "before", t_open, -INF, INF, INF)
 
 
+@dataclass(frozen=True, slots=True)
+class Reach:
+    """What the state (s0, v0, a0) can still do over the horizon: the fastest stop and the
+    fastest progress at the nodes (absolute positions, m) and the distance the fastest stop
+    still needs after the horizon (m)."""
+
+    s_lo: FloatArray
+    s_hi: FloatArray
+    rest_m: float
+
+
+def reach_of(
+    s0: float, v0: float, a0: float, lim: Limits, params: ConstraintParams
+) -> Reach | None:
+    """The witnesses of `nmpc_reach` for this state, or None if the state has no stop witness
+    (outside the set of `project_accel`)."""
+    n, dt = params.n_intervals, params.dt_s
+    stop: Witness | None = stop_witness(v0, a0, lim, dt, n)
+    if stop is None:
+        return None
+    go = go_witness(v0, a0, lim, dt, n)
+    rest = stop_distance_m(max(float(stop.v[-1]), 0.0), float(stop.a[-1]), lim)
+    return Reach(s0 + stop.s, s0 + go.s, rest)
+
+
 def _relax(
-    rule: LightConstraint,
-    *,
-    s0: float,
-    v0: float,
-    a0: float,
-    t0: float,
-    lim: Limits,
-    params: ConstraintParams,
+    rule: LightConstraint, *, reach: Reach, t: FloatArray, params: ConstraintParams
 ) -> LightConstraint:
-    """Change a decision the state (s0, v0, a0) cannot honour (see module doc)."""
-    margin = DISCRETE_MARGIN_STEPS * params.dt_s * max(v0, 0.0)
-    dist = rule.s_stop_m - s0
+    """Change a decision the state cannot honour (see module doc)."""
+    dt = params.dt_s
+    horizon_end = float(t[-1])
 
-    def reachable_by(t: float) -> bool:
-        return max_progress_m(v0, a0, t - t0 - params.dt_s, lim) - margin >= dist
+    def reachable_by(t_pass: float) -> bool:
+        idx = np.flatnonzero(t > t_pass - dt + TIME_EPS_S)
+        return idx.size == 0 or bool(reach.s_hi[idx[0]] >= rule.s_stop_m)
 
-    def stays_before(t: float) -> bool:
-        return min_progress_m(v0, a0, t - t0, lim) + margin <= dist
+    def stays_before(t_until: float) -> bool:
+        mask = t < t_until + dt - TIME_EPS_S
+        mask[0] = False
+        if np.any(reach.s_lo[mask] > rule.s_stop_m):
+            return False
+        return t_until <= horizon_end or float(reach.s_lo[-1]) + reach.rest_m <= rule.s_stop_m
 
     def changed(
         rule_: Rule, before: tuple[float, float], beyond: float, why: Relaxed
@@ -329,17 +355,23 @@ def _relax(
             why,
         )
 
+    t_raw_end = rule.t_shift_s + params.time_margin_s
     if rule.rule == "beyond-after" and not reachable_by(rule.beyond_from_s):
-        return changed("before-after", (rule.t_shift_s, INF), INF, "cannot-reach")
-    if rule.rule == "window" and not reachable_by(rule.beyond_from_s):
-        return changed("before", (-INF, INF), INF, "cannot-reach")
+        if reachable_by(t_raw_end):
+            return changed("beyond-after", (INF, INF), t_raw_end, "late-pass")
+        if stays_before(INF):
+            return changed("before-after", (rule.t_shift_s, INF), INF, "cannot-reach")
+        return changed("beyond-after", (INF, INF), t_raw_end, "dilemma")
     if rule.rule == "before-after" and not stays_before(rule.before_until_s):
-        for t_pass in (rule.t_shift_s, rule.t_shift_s + params.time_margin_s):
+        for t_pass in (rule.t_shift_s, t_raw_end):
             if reachable_by(t_pass):
                 return changed("beyond-after", (INF, INF), t_pass, "cannot-stop")
         return changed(
             rule.rule, (rule.before_from_s, rule.before_until_s), rule.beyond_from_s, "dilemma"
         )
+    if rule.rule == "window" and not reachable_by(rule.beyond_from_s):
+        why: Relaxed = "cannot-reach" if stays_before(INF) else "cannot-stop"
+        return changed("before", (-INF, INF), INF, why)
     if rule.rule in ("before", "before-until", "window") and not stays_before(rule.before_until_s):
         return changed(
             rule.rule, (rule.before_from_s, rule.before_until_s), rule.beyond_from_s, "cannot-stop"
@@ -360,14 +392,12 @@ def light_constraints(
     t0: float,
     *,
     params: ConstraintParams = ConstraintParams(),
-    state: tuple[float, float] | None = None,
-    limits: Limits | None = None,
+    reach: Reach | None = None,
 ) -> tuple[LightConstraint, ...]:
-    """The rule of each light within the horizon (FlowChart_SC_2 for i = 1, 2).
-
-    `state` = (v0, a0) and `limits` enable the relaxation of infeasible decisions.
-    """
-    horizon_end = t0 + params.n_intervals * params.dt_s
+    """The rule of each light within the horizon (FlowChart_SC_2 for i = 1, 2); with `reach`
+    (the state's witnesses, `reach_of`) infeasible decisions are changed (module doc)."""
+    t = node_times(t0, params)
+    horizon_end = float(t[-1])
     out = []
     for i, sig in enumerate(lights_ahead(signals, s0, params.max_lights), start=1):
         rule = _light_rule(
@@ -379,8 +409,8 @@ def light_constraints(
             t0=t0,
             horizon_end=horizon_end,
         )
-        if state is not None and limits is not None:
-            rule = _relax(rule, s0=s0, v0=state[0], a0=state[1], t0=t0, lim=limits, params=params)
+        if reach is not None:
+            rule = _relax(rule, reach=reach, t=t, params=params)
         out.append(rule)
     return tuple(out)
 
@@ -432,9 +462,26 @@ def position_bounds(
     `signals` are the lights of the vehicle's road (any order), `plan` the non-optimal MTLA's
     result for this state (its `n_green` and `targets`), `s0` the front abscissa (m), `t0` the
     time of the state (s, the clock of the signal timing). With `state` = (v0, a0) (m/s, m/s²)
-    and `limits`, infeasible decisions are relaxed as the module doc describes.
+    and `limits`, infeasible decisions and bounds are relaxed as the module doc describes.
     """
     t = node_times(t0, params)
-    rules = light_constraints(signals, plan, s0, t0, params=params, state=state, limits=limits)
+    reach = None
+    if state is not None and limits is not None:
+        reach = reach_of(s0, state[0], state[1], limits, params)
+    rules = light_constraints(signals, plan, s0, t0, params=params, reach=reach)
     s_min, s_max = intersect([light_range(r, t, params.dt_s) for r in rules], t.shape[0])
-    return PositionBounds(t, s_min, s_max, rules)
+    relaxed = False
+    if reach is not None:
+        over = reach.s_lo > s_max
+        over[0] = False
+        if over.any():
+            s_max[over] = reach.s_lo[over] + RELAX_M
+            relaxed = True
+        under = reach.s_hi < s_min
+        under[0] = False
+        if under.any():
+            s_min[under] = reach.s_hi[under] - RELAX_M
+            relaxed = True
+        empty = s_min > s_max
+        s_min[empty] = -INF
+    return PositionBounds(t, s_min, s_max, rules, relaxed)

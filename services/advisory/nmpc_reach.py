@@ -2,17 +2,19 @@
 
 The OCP of eq. ProbFormulation is, kinematically, a triple integrator (s, v, a) driven by the
 jerk j with ``j_min <= j <= j_max``, ``a_lo <= a <= a_hi`` (the force limits divided by the mass,
-and a_max) and ``v >= 0``. The state-constraint generator ("Red Check" / "Green Check", flow
-charts FlowChart_SC_3/4) uses two closed-form bounds of that model to decide when a flow-chart
-bound cannot be met from the current state (see `nmpc_constraints`):
+made speed-independent on the safe side, and a_max) and ``v >= 0``, with the jerk held constant
+over each interval of dt. The state-constraint generator ("Red Check" / "Green Check", flow
+charts FlowChart_SC_3/4) uses two *witness* trajectories of exactly that discrete model:
 
-- `stop_distance_m`: the shortest distance in which the vehicle comes to rest (v = 0, a = 0)
-  from (v0, a0): brake with j_min down to a peak deceleration (at most |a_lo|), hold it, then
-  release with j_max so that v and a reach zero together (the time-optimal jerk-limited stop);
-- `max_progress_m`: the farthest it can get in a time tau: j_max until a_hi, then hold a_hi.
+- `stop_witness`: the fastest stop that the grid allows — brake with a constant jerk down to a
+  peak deceleration, hold it, release with a constant jerk so that v and a reach zero together,
+  each phase a whole number of intervals (the continuous time-optimal stop, `stop_distance_m`,
+  with its phase durations rounded up and the peak recomputed so that it lands exactly on v = 0);
+- `go_witness`: the fastest progress — a constant jerk (<= j_max) to a_hi in a whole number of
+  intervals, then a_hi.
 
-Both are the continuous-time optimum; the NMPC switches its jerk only every dt, so callers add
-a margin of one step (`DISCRETE_MARGIN_STEPS` * v * dt) where it matters.
+Both satisfy every constraint of the OCP except the position bounds, so they prove (or refute)
+that a bound can be met, and a bound relaxed to a witness keeps the OCP feasible.
 
 `project_accel` moves a measured acceleration into the set from which the discrete-time OCP is
 feasible at all (a braking vehicle close to rest cannot release its brake before v < 0 with a
@@ -24,8 +26,10 @@ Units: m, s, m/s, m/s², m/s³.
 import math
 from dataclasses import dataclass
 
-DISCRETE_MARGIN_STEPS = 1.0
-"""Safety margin of the closed forms against the dt-switched NMPC, in control steps of travel."""
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,9 +86,11 @@ def min_progress_m(v0: float, a0: float, tau: float, lim: Limits) -> float:
     dist, v, a = 0.0, v0, max(a0, lim.a_lo)
     left = tau
     for jerk, dur in _stop_phases(v0, a0, lim):
+        if left <= 0.0:
+            break
         step = min(dur, left)
         if step <= 0.0:
-            break
+            continue
         d, v, a = _advance(v, a, jerk, step)
         dist += d
         left -= step
@@ -122,3 +128,70 @@ def project_accel(a0: float, v0: float, lim: Limits, dt: float) -> float:
     """`a0` moved into ``[max(a_lo, recoverable_min_accel), a_hi]``, m/s² (see module doc)."""
     lo = max(lim.a_lo, recoverable_min_accel(v0, lim.j_max, dt))
     return min(max(a0, lo), lim.a_hi)
+
+
+@dataclass(frozen=True, slots=True)
+class Witness:
+    """A trajectory of the discrete model at the nodes k = 0..N: s relative to s0 (m), v (m/s),
+    a (m/s²), and the jerk of each interval (m/s³)."""
+
+    s: FloatArray
+    v: FloatArray
+    a: FloatArray
+    j: FloatArray
+
+
+def integrate(v0: float, a0: float, jerk: FloatArray, dt: float) -> Witness:
+    """Exact integration of a piecewise-constant jerk from (s=0, v0, a0) over intervals dt."""
+    a = np.concatenate(([a0], a0 + dt * np.cumsum(jerk)))
+    dv = a[:-1] * dt + jerk * (dt * dt / 2.0)
+    v = np.concatenate(([v0], v0 + np.cumsum(dv)))
+    ds = v[:-1] * dt + a[:-1] * (dt * dt / 2.0) + jerk * (dt**3 / 6.0)
+    s = np.concatenate(([0.0], np.cumsum(ds)))
+    return Witness(s, v, a, jerk)
+
+
+def _steps(t: float, dt: float) -> int:
+    return max(0, math.ceil(t / dt - 1e-9))
+
+
+def stop_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witness | None:
+    """The fastest grid-aligned stop from (v0, a0) over n intervals (see module doc), or None
+    when no such schedule respects the limits (a state outside `project_accel`'s set)."""
+    if v0 <= 0.0 and a0 <= 0.0:
+        return integrate(0.0, 0.0, np.zeros(n), dt)
+    phases = _stop_phases(v0, a0, lim)
+    if len(phases) == 1:
+        return None
+    (_, t1), (_, t2), (_, t3) = phases
+    n1, n2, n3 = max(_steps(t1, dt), 1), _steps(t2, dt), max(_steps(t3, dt), 1)
+    for _ in range(8):
+        ap = -(v0 + a0 * n1 * dt / 2.0) / (dt * ((n1 + n3) / 2.0 + n2))
+        j1 = (ap - a0) / (n1 * dt)
+        j3 = -ap / (n3 * dt)
+        if ap > 1e-12:
+            return None
+        if ap < lim.a_lo - 1e-12:
+            n2 += 1
+        elif j1 < lim.j_min - 1e-12 or j1 > lim.j_max + 1e-12:
+            n1 += 1
+        elif j3 > lim.j_max + 1e-12:
+            n3 += 1
+        else:
+            jerk = np.zeros(max(n, n1 + n2 + n3))
+            jerk[:n1] = j1
+            jerk[n1 + n2 : n1 + n2 + n3] = j3
+            w = integrate(v0, a0, jerk[:n], dt)
+            w.v[w.v < 0.0] = 0.0  # round-off at the end of the release
+            return w
+    return None
+
+
+def go_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witness:
+    """The fastest grid-aligned progress from (v0, a0) over n intervals (see module doc)."""
+    a0 = min(a0, lim.a_hi)
+    jerk = np.zeros(n)
+    n1 = _steps((lim.a_hi - a0) / lim.j_max, dt)
+    if n1 > 0:
+        jerk[: min(n1, n)] = (lim.a_hi - a0) / (n1 * dt)
+    return integrate(v0, a0, jerk, dt)
