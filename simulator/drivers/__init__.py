@@ -45,6 +45,7 @@ def lazy(target: str) -> DriverFactory:
 DRIVERS: dict[str, DriverFactory] = {
     "baseline": lazy("simulator.drivers.baseline:BaselineDriver"),
     "mtla": lazy("simulator.drivers.mtla:MtlaDriver"),
+    "nmpc": lazy("simulator.drivers.nmpc:NmpcDriver"),
 }
 
 
