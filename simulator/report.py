@@ -256,6 +256,9 @@ Drivers: {html.escape(", ".join(drivers))}.</p>
 {"".join(rows)}
 </table>
 <ul>{"".join(notes)}</ul>
+<p>The paper reports an A.E.C. of 15 kWh/100 km for driver 1 and 9.4 for driver 2 (CarMaker,
+P = T·ω). The figures here come from this scenario's vehicle model (an EV that regenerates
+braking energy) and are not tuned to the paper's; docs/simulator.md explains the differences.</p>
 {figures}
 </body></html>
 """

@@ -105,3 +105,19 @@ def test_outputs_on_disk(paper_run: ScenarioRun, tmp_path: Path) -> None:
         assert match is not None, fid
         assert len(match.group(1)) > 5000  # a real picture, not an empty one
     assert "http://" not in html and "https://" not in html  # self-contained
+
+
+@pytest.mark.parametrize("dt_s", [0.05, 0.2])
+def test_outcome_does_not_hinge_on_the_step(
+    paper_scenario: Scenario, summary: dict[str, dict[str, Any]], dt_s: float
+) -> None:
+    other = summarize(run_scenario(paper_scenario, ["baseline", "mtla"], RunConfig(dt_s=dt_s)))
+    for name in ("baseline", "mtla"):
+        assert other[name]["stop_signals"] == summary[name]["stop_signals"]
+        assert other[name]["red_crossings"] == 0
+        assert other[name]["energy_kwh_per_100km"] == pytest.approx(
+            summary[name]["energy_kwh_per_100km"], rel=5e-3
+        )
+        assert other[name]["travel_time_s"] == pytest.approx(
+            summary[name]["travel_time_s"], abs=0.5
+        )
