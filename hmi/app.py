@@ -70,9 +70,11 @@ def create_app(settings: HmiSettings, session: zenoh.Session | None = None) -> F
         )
         feed = HmiFeed(sess, hub, asyncio.get_running_loop())
         feed.start()
+        hub.session = sess
         try:
             yield
         finally:
+            hub.session = None
             await asyncio.to_thread(feed.close)
             if own:
                 await asyncio.to_thread(sess.close)
@@ -136,6 +138,7 @@ def create_app(settings: HmiSettings, session: zenoh.Session | None = None) -> F
             site=settings.site,
             instance=settings.instance,
             zenoh=hub.feed_running,
+            zenoh_links=hub.zenoh_links(),
             vehicles=len(hub.state.vehicle_ids),
             signals=hub.state.signal_count,
             roads=len(hub.state.roads),

@@ -8,6 +8,8 @@ import time
 from collections import Counter
 from collections.abc import Callable
 
+import zenoh
+
 from hmi.push import Changes
 from hmi.settings import HmiSettings
 from hmi.state import SiteState
@@ -36,11 +38,19 @@ class Hub:
         self.changes = Changes()
         self.clients: Counter[str] = Counter()
         self.feed_running = False
+        self.session: zenoh.Session | None = None
         self._site_json: tuple[int, float, str] | None = None
 
     def site_view(self) -> SiteView:
         """The operator snapshot now."""
         return self.state.site_view(self.clock(), self.counters.snapshot())
+
+    def zenoh_links(self) -> int:
+        """Peers and routers the session is connected to (0 without a session)."""
+        if self.session is None:
+            return 0
+        info = self.session.info
+        return len(list(info.peers_zid())) + len(list(info.routers_zid()))
 
     def site_json(self, max_age_s: float = 0.1) -> str:
         """The operator snapshot as JSON, shared by every /ws/site client: rebuilt when the

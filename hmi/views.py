@@ -159,6 +159,7 @@ class Health(View):
     site: str
     instance: str
     zenoh: bool = Field(description="the Zenoh feed is running")
+    zenoh_links: int = Field(description="Zenoh peers and routers this HMI is connected to")
     vehicles: int
     signals: int
     roads: int

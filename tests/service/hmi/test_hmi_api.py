@@ -76,6 +76,7 @@ def test_map_comes_from_zenoh(hmi_site: HmiSite, corridor: CorridorSample) -> No
     assert sig["TL2"]["timeline"], "phase timeline for the diagram"
     health = _get(hmi_site, "/healthz").json()
     assert health["status"] == "ok" and health["zenoh"] and health["signals"] == 4
+    assert health["zenoh_links"] == 1  # the test's publishing peer
 
 
 def test_vehicle_comes_from_zenoh(hmi_site: HmiSite, corridor: CorridorSample) -> None:
