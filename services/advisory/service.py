@@ -1,9 +1,12 @@
 """The advisory service on Zenoh: one actor per vehicle, one advisory per GPS sample.
 
 Subscribes (site `{site}`):
-  `tla/{site}/map/road/*`, `.../map/signal/*`, `.../map/friction/*` into a `SiteMap` (and one
-  `get` on `tla/{site}/map/**` at start, so it works whichever of it and the active map starts
-  first); `tla/{site}/vehicle/*/gps` and `.../can`; the vehicles' liveliness tokens
+  `tla/{site}/map/road/*`, `.../map/signal/*`, `.../map/friction/*` into a `SiteMap`, with a
+  `get` on `tla/{site}/map/**` at start and again whenever an active map's liveliness token
+  `tla/{site}/alive/activemap/*` appears, so it works whichever of it and the active map starts
+  first (the active map publishes its road once at start, and a session that has just opened
+  may publish before it has learnt of our subscribers: that put can be lost, the get cannot);
+  `tla/{site}/vehicle/*/gps` and `.../can`; the vehicles' liveliness tokens
   `tla/{site}/alive/vehicle/*`.
 Publishes:
   `tla/{site}/vehicle/{id}/advisory`: one `Advisory` per GPS sample served (see below), with
@@ -63,6 +66,8 @@ from services.contract.keys import KeyPattern
 from services.contract.models import Contract
 
 SERVICE = "advisory"
+ACTIVEMAP_SERVICE = "activemap"
+"""The active map's service name in its liveliness token (`services.activemap.service`)."""
 DEFAULT_VEHICLE_TIMEOUT_S = 30.0
 INITIAL_GET_TIMEOUT_S = 2.0
 
@@ -139,7 +144,8 @@ class AdvisoryService:
 
         return callback
 
-    def _initial_get(self) -> None:
+    def _fetch_map(self) -> None:
+        """Get the whole current map (`tla/{site}/map/**`) into the site map."""
         replies = self.session.get(keys.map_all(self.site), timeout=INITIAL_GET_TIMEOUT_S)
         for reply in replies:
             if reply.ok is None:
@@ -148,6 +154,19 @@ class AdvisoryService:
             for pattern, model in _MAP_PATTERNS:
                 if pattern.matches(key):
                     self._on_map(pattern, model, reply.ok)
+
+    def _on_map_alive(self, sample: zenoh.Sample) -> None:
+        """An active map appeared: fetch its map, off Zenoh's callback thread."""
+        if sample.kind != zenoh.SampleKind.PUT:
+            return
+        log.info("active map %s is alive: fetching the map", sample.key_expr)
+        threading.Thread(target=self._refetch, name="advisory-map-get", daemon=True).start()
+
+    def _refetch(self) -> None:
+        try:
+            self._fetch_map()
+        except zenoh.ZError as exc:  # the session is closing
+            log.debug("fetching the map failed: %s", exc)
 
     # -- vehicles ------------------------------------------------------------------------
 
@@ -298,7 +317,13 @@ class AdvisoryService:
                     pattern.wildcard(site=site), self._map_callback(pattern, model)
                 )
             )
-        self._initial_get()
+        self._declared.add(
+            session.liveliness().declare_subscriber(
+                keys.ALIVE_SERVICE.wildcard(site=site, service=ACTIVEMAP_SERVICE),
+                self._on_map_alive,
+            )
+        )
+        self._fetch_map()
         self._declared.add(
             session.declare_subscriber(keys.VEHICLE_GPS.wildcard(site=site), self._on_gps)
         )
