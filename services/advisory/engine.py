@@ -3,7 +3,8 @@
 
 Per GPS sample:
 1. Localization: the fix is map-matched (`SiteMap.matcher`); off every road -> warning none,
-   reason `off-road`.
+   reason `off-road`; on a road, s is filtered with the CAN speed as odometry
+   (`localization.LocalizationFilter`: held at standstill, never reversing).
 2. The speed is the newest CAN `speed_mps` if it is at most `can_max_age_s` older than the fix,
    else the fix's own `speed_mps`, else the last known speed, else 0 (choice: the advice must
    not wait for CAN; the paper takes v from the CAN bus).
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from services.advisory.corridor import Corridor
+from services.advisory.localization import LocalizationFilter, LocalizationParams
 from services.advisory.mtla import MtlaParams, MtlaResult, advise_mtla
 from services.advisory.site_map import SiteMap
 from services.contract import Advisory, CanSample, GpsSample, Reason
@@ -48,6 +50,7 @@ class EngineConfig:
 
     mode: str = "mtla"
     params: MtlaParams = field(default_factory=MtlaParams)
+    localization: LocalizationParams = field(default_factory=LocalizationParams)
     can_max_age_s: float = DEFAULT_CAN_MAX_AGE_S
 
 
@@ -69,6 +72,7 @@ class VehicleAdvisor:
         self.previous: MtlaResult | None = None
         self.previous_road: str | None = None
         self.last_speed_mps: float | None = None
+        self.localization = LocalizationFilter(config.localization)
 
     def on_can(self, sample: CanSample) -> None:
         """Keep the newest CAN sample."""
@@ -94,6 +98,7 @@ class VehicleAdvisor:
         corridor = site.corridor(match.road_id, gps.timestamp) if match is not None else None
         if match is None or corridor is None:
             self.previous = None
+            self.localization.reset()
             return Advisory(
                 vehicle_id=self.vehicle_id,
                 timestamp=gps.timestamp,
@@ -108,9 +113,8 @@ class VehicleAdvisor:
             self.previous_road = match.road_id
             if self.optimizer is not None:
                 self.optimizer.forget()
-        result = advise_mtla(
-            corridor, match.s_m, v, gps.timestamp, self.config.params, self.previous
-        )
+        s_m = self.localization.update(match.road_id, match.s_m, gps.timestamp, v)
+        result = advise_mtla(corridor, s_m, v, gps.timestamp, self.config.params, self.previous)
         self.previous = result
         if self.optimizer is not None:
             return self.optimizer.advise(result, a, corridor, start)
