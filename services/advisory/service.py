@@ -18,7 +18,12 @@ Answers:
 Liveliness: `tla/{site}/alive/advisory/{instance}`, declared last.
 
 Threads: Zenoh's callback threads only decode, check and file samples; the decisions run on
-`workers` worker threads. Each vehicle has a one-slot mailbox holding only its newest fix (an
+`workers` worker threads. The GPS and CAN callbacks run directly on the thread that receives
+the samples (`zenoh.handlers.Callback(..., indirect=False)`): with zenoh-python's default each
+subscriber has its own Python thread, so a vehicle's CAN sample and the fix it sent right after
+were filed in either order (measured: about a third of the pairs reversed) and a decision could
+miss the speed measured with its fix; received directly, the samples of one sender are filed in
+the order it published them. Each vehicle has a one-slot mailbox holding only its newest fix (an
 advice for an old position is worthless): a newer fix replaces an unserved one, which is counted
 as superseded. A vehicle is served by one worker at a time, so its actor needs no lock.
 With `--shard k/N` fixes of vehicles outside the shard are dropped by key, before decoding.
@@ -325,10 +330,14 @@ class AdvisoryService:
         )
         self._fetch_map()
         self._declared.add(
-            session.declare_subscriber(keys.VEHICLE_GPS.wildcard(site=site), self._on_gps)
+            session.declare_subscriber(
+                keys.VEHICLE_GPS.wildcard(site=site), _in_order(self._on_gps)
+            )
         )
         self._declared.add(
-            session.declare_subscriber(keys.VEHICLE_CAN.wildcard(site=site), self._on_can)
+            session.declare_subscriber(
+                keys.VEHICLE_CAN.wildcard(site=site), _in_order(self._on_can)
+            )
         )
         self._declared.add(
             session.liveliness().declare_subscriber(
@@ -370,6 +379,11 @@ class AdvisoryService:
             for thread in self._threads:
                 thread.join(5.0)
             log.info("advisory %s stopped", self.instance)
+
+
+def _in_order(callback: Callable[[zenoh.Sample], None]) -> "zenoh.handlers.Callback[zenoh.Sample]":
+    """`callback` run on the receiving thread, so one sender's samples keep their order."""
+    return zenoh.handlers.Callback(callback, indirect=False)
 
 
 def _optimizer_factory(mode: str) -> Callable[[str], Optimizer] | None:
