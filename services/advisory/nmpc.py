@@ -33,7 +33,8 @@ Choices where the paper is silent (documented and tested):
   — the MTLA's semantics (green when v_ref > v, red when v_ref < v); a warning stays on until the
   change falls below half the band (hysteresis). No warning when the MTLA is not active.
 - *Warm start.* Per vehicle: the last optimal trajectory shifted by the time elapsed (whole
-  steps), extrapolated with zero jerk; none (a cold start from the reference) after more than
+  steps), extrapolated with zero jerk (with ipopt also its multipliers, shifted: a full warm
+  start; fatrop takes a primal start only); none (a cold start from the reference) after more than
   `max_shift_s` or a fallback.
 
 Build once, solve many: `NmpcAdvisor` builds the solver once (per process, shared by every
@@ -56,13 +57,17 @@ from services.advisory.nmpc_constraints import (
     position_bounds,
 )
 from services.advisory.nmpc_ocp import (
+    ROWS_PER_STAGE,
+    STRIDE,
     FloatArray,
     NmpcParams,
     NmpcSolver,
+    SolveOutput,
     Trajectory,
     VehicleNumbers,
     check_trajectory,
     cold_trajectory,
+    shift_block,
     shift_trajectory,
 )
 from services.advisory.nmpc_reach import project_accel
@@ -290,8 +295,9 @@ class NmpcAdvisor:
         if warm is not None and -1e-9 <= t_s - warm.t_s <= pr.max_shift_s + 1e-9:
             steps = round((t_s - warm.t_s) / pr.dt_s)
             guess = shift_trajectory(warm.traj, steps, pr.dt_s)
-            if steps == 0:
-                lam_x0, lam_g0 = warm.lam_x, warm.lam_g
+            if warm.lam_x is not None and warm.lam_g is not None:
+                lam_x0 = shift_block(warm.lam_x, steps, STRIDE)
+                lam_g0 = shift_block(warm.lam_g, steps, ROWS_PER_STAGE)
         else:
             guess = cold_trajectory(x0, v_ref, bounds.s_max, pr.dt_s)
         w0 = self.solver.pack(guess, s_m)
@@ -299,9 +305,9 @@ class NmpcAdvisor:
         failure = ""
         iterations = 0
         traj: Trajectory | None = None
-        res: dict[str, Any] = {}
+        out: SolveOutput | None = None
         try:
-            res, stats = self.solver.solve(
+            out = self.solver.solve(
                 x0=x0,
                 v_ref=v_ref,
                 a_ref=a_ref,
@@ -315,11 +321,11 @@ class NmpcAdvisor:
         except RuntimeError as exc:
             failure = f"solver raised: {exc}"
         else:
-            iterations = int(stats.get("iter_count", 0))
-            if not stats.get("success", False):
-                failure = f"solver status {stats.get('return_status', '?')}"
+            iterations = out.iterations
+            if not out.success:
+                failure = f"solver status {out.status}"
             else:
-                cand = self.solver.unpack(np.asarray(res["x"], dtype=np.float64).ravel(), s_m)
+                cand = self.solver.unpack(out.x, s_m)
                 bad = check_trajectory(
                     cand, x0=x0, bounds=bounds, veh=veh, mu=mu, dt=pr.dt_s, tol=pr.check_tol
                 )
@@ -352,8 +358,8 @@ class NmpcAdvisor:
         self._warm[vehicle_id] = _Warm(
             t_s=t_s,
             traj=traj,
-            lam_x=np.asarray(res["lam_x"]).ravel() if keep_duals else None,
-            lam_g=np.asarray(res["lam_g"]).ravel() if keep_duals else None,
+            lam_x=out.lam_x if keep_duals and out is not None else None,
+            lam_g=out.lam_g if keep_duals and out is not None else None,
             warning=warning,
         )
         return NmpcResult(

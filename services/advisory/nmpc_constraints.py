@@ -69,7 +69,14 @@ from typing import Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from services.advisory.nmpc_reach import Limits, Witness, go_witness, stop_distance_m, stop_witness
+from services.advisory.nmpc_reach import (
+    Limits,
+    Witness,
+    go_witness,
+    max_progress_m,
+    stop_distance_m,
+    stop_witness,
+)
 from services.contract.models import MovementEvent, SignalState
 
 INF = math.inf
@@ -465,10 +472,12 @@ def position_bounds(
     and `limits`, infeasible decisions and bounds are relaxed as the module doc describes.
     """
     t = node_times(t0, params)
+    rules = light_constraints(signals, plan, s0, t0, params=params)
     reach = None
-    if state is not None and limits is not None:
+    if state is not None and limits is not None and _may_bind(rules, s0, state, limits, params):
         reach = reach_of(s0, state[0], state[1], limits, params)
-    rules = light_constraints(signals, plan, s0, t0, params=params, reach=reach)
+        if reach is not None:
+            rules = tuple(_relax(r, reach=reach, t=t, params=params) for r in rules)
     s_min, s_max = intersect([light_range(r, t, params.dt_s) for r in rules], t.shape[0])
     relaxed = False
     if reach is not None:
@@ -485,3 +494,21 @@ def position_bounds(
         empty = s_min > s_max
         s_min[empty] = -INF
     return PositionBounds(t, s_min, s_max, rules, relaxed)
+
+
+def _may_bind(
+    rules: Sequence[LightConstraint],
+    s0: float,
+    state: tuple[float, float],
+    lim: Limits,
+    params: ConstraintParams,
+) -> bool:
+    """False when no rule can matter within the horizon: every light is free, or has only a
+    "before" bound and lies beyond the farthest reach (the witnesses are then not needed)."""
+    reach_m = max_progress_m(state[0], state[1], params.horizon_s, lim)
+    for r in rules:
+        if r.beyond_from_s < INF:
+            return True
+        if r.before_from_s < INF and r.s_stop_m - s0 <= reach_m + 1.0:
+            return True
+    return False

@@ -41,6 +41,10 @@ FloatArray = npt.NDArray[np.float64]
 SolverName = Literal["fatrop", "ipopt"]
 STRIDE = 4
 """variables per stage: s, v, a, j"""
+FAR_M = 1.0e4
+"""stands for "no upper position bound" (relative to s0), m; see `NmpcSolver.solve`"""
+ROWS_PER_STAGE = 4
+"""constraint rows per stage: three gaps and the force"""
 
 
 @dataclass(frozen=True)
@@ -61,8 +65,13 @@ class NmpcParams:
     max_iter: int = 100
     tol: float = 1e-4
     """solver tolerance (fatrop `tol`, ipopt `tol`); feasibility is checked separately"""
-    mu_init: float = 1e-3
-    """initial barrier parameter (small: the shifted warm start is close to the solution)"""
+    mu_init: float = 1e-5
+    """initial barrier parameter: small, the shifted warm start is close to the solution
+    (measured on the closed loops of `tla bench nmpc`: 2.7 fatrop iterations on average against
+    6.3 with fatrop's default 0.1)"""
+    bound_push: float = 1e-4
+    """how far the initial point is pushed inside its bounds (fatrop `bound_push` and
+    `bound_frac`; ipopt `warm_start_bound_push`/`_frac`/`_mult_bound_push`)"""
     deadline_ms: float = 20.0
     """a solve longer than this falls back to the reference (reason `deadline`) [ms]"""
     check_tol: float = 1e-4
@@ -197,6 +206,19 @@ def check_trajectory(
     return bad
 
 
+@dataclass(frozen=True)
+class SolveOutput:
+    """What one solve returns: the primal vector (positions relative to s0), the multipliers,
+    the solver's success flag, status and iteration count."""
+
+    x: FloatArray
+    lam_x: FloatArray
+    lam_g: FloatArray
+    success: bool
+    status: str
+    iterations: int
+
+
 class NmpcSolver:
     """The parametric OCP (see module doc), built once; `solve` takes numbers only."""
 
@@ -243,6 +265,8 @@ class NmpcSolver:
                     "max_iter": params.max_iter,
                     "tol": params.tol,
                     "mu_init": params.mu_init,
+                    "bound_push": params.bound_push,
+                    "bound_frac": params.bound_push,
                 },
             }
         else:
@@ -254,8 +278,9 @@ class NmpcSolver:
                     "tol": params.tol,
                     "mu_init": params.mu_init,
                     "warm_start_init_point": "yes",
-                    "warm_start_bound_push": 1e-6,
-                    "warm_start_mult_bound_push": 1e-6,
+                    "warm_start_bound_push": params.bound_push,
+                    "warm_start_bound_frac": params.bound_push,
+                    "warm_start_mult_bound_push": params.bound_push,
                 }
             }
         self.solver = ca.nlpsol("nmpc", params.solver, nlp, opts)
@@ -264,6 +289,35 @@ class NmpcSolver:
         base = STRIDE * np.arange(n + 1)
         self.i_s, self.i_v, self.i_a = base, base + 1, base + 2
         self.i_j = base[:-1] + 3
+        # Zero-copy evaluation: CasADi reads the inputs from and writes the outputs into these
+        # arrays (a `FunctionBuffer`), which saves the conversions of a keyword call.
+        self._x0 = np.zeros(nw)
+        self._p = np.zeros(2 * (n + 1) + 5)
+        self._lbx = np.zeros(nw)
+        self._ubx = np.zeros(nw)
+        self._lbg = np.zeros(self.ng)
+        self._ubg = np.zeros(self.ng)
+        self._lam_x0 = np.zeros(nw)
+        self._lam_g0 = np.zeros(self.ng)
+        self._x = np.zeros(nw)
+        self._lam_x = np.zeros(nw)
+        self._lam_g = np.zeros(self.ng)
+        self._buffer, self._trigger = self.solver.buffer()
+        inputs = (
+            self._x0,
+            self._p,
+            self._lbx,
+            self._ubx,
+            self._lbg,
+            self._ubg,
+            self._lam_x0,
+            self._lam_g0,
+        )
+        # (CasADi 3.8.2's stub asks for a byte size; the runtime takes it from the buffer.)
+        for i, arr in enumerate(inputs):
+            self._buffer.set_arg(i, arr.data)  # type: ignore[call-arg]
+        for i, arr in ((0, self._x), (3, self._lam_x), (4, self._lam_g)):
+            self._buffer.set_res(i, arr.data)  # type: ignore[call-arg]
 
     def unpack(self, w: FloatArray, s0: float) -> Trajectory:
         """The trajectory held in a primal vector (positions made absolute again)."""
@@ -287,32 +341,53 @@ class NmpcSolver:
         w0: FloatArray,
         lam_x0: FloatArray | None = None,
         lam_g0: FloatArray | None = None,
-    ) -> tuple[dict[str, Any], dict[str, Any]]:
-        """One solve with numbers only (x0 = (s0, v0, a0), `w0` relative to s0); returns
-        CasADi's result dict and the solver stats (raises RuntimeError if CasADi does)."""
+    ) -> SolveOutput:
+        """One solve with numbers only (x0 = (s0, v0, a0), `w0` relative to s0).
+
+        Not thread-safe (one set of buffers per solver). Raises RuntimeError if CasADi does.
+        """
         pr = self.params
+        n = self.n
         s0 = x0[0]
-        lbx = np.full(self.nw, -INF)
-        ubx = np.full(self.nw, INF)
+        lbx, ubx = self._lbx, self._ubx
+        lbx.fill(-INF)
+        ubx.fill(INF)
         lbx[self.i_v] = 0.0
         ubx[self.i_a] = veh.a_max
         lbx[self.i_j], ubx[self.i_j] = veh.j_min, veh.j_max
         lbx[self.i_s[1:]] = bounds.s_min[1:] - s0
-        ubx[self.i_s[1:]] = bounds.s_max[1:] - s0
+        # Always finite: fatrop (CasADi 3.8.2) loses its options (mu_init, tol) for good after
+        # a solve whose set of inequalities differs from the previous one, and a bound with
+        # both sides infinite is dropped from that set.
+        ubx[self.i_s[1:]] = np.minimum(bounds.s_max[1:] - s0, FAR_M)
         lbx[:3] = ubx[:3] = (0.0, x0[1], x0[2])
         f_lo, f_hi = veh.force_bounds(mu)
-        lbg = np.zeros(self.ng)
-        ubg = np.zeros(self.ng)
+        lbg, ubg = self._lbg, self._ubg
+        lbg.fill(0.0)
+        ubg.fill(0.0)
         lbg[self.rows_f], ubg[self.rows_f] = f_lo / veh.mass_kg, f_hi / veh.mass_kg
         lbg[self.rows_f[0]], ubg[self.rows_f[0]] = -INF, INF
-        p = np.concatenate(
-            (v_ref, a_ref, (pr.w_v, pr.w_a, pr.w_j, veh.drag_per_mass, veh.roll_accel))
-        )
-        args: dict[str, Any] = {"x0": w0, "p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        p = self._p
+        p[: n + 1] = v_ref
+        p[n + 1 : 2 * n + 2] = a_ref
+        p[2 * n + 2 :] = (pr.w_v, pr.w_a, pr.w_j, veh.drag_per_mass, veh.roll_accel)
+        self._x0[:] = w0
         if lam_x0 is not None and lam_g0 is not None:
-            args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
-        res = self.solver(**args)
-        return res, self.solver.stats()
+            self._lam_x0[:] = lam_x0
+            self._lam_g0[:] = lam_g0
+        else:
+            self._lam_x0.fill(0.0)
+            self._lam_g0.fill(0.0)
+        self._trigger()
+        stats = self._buffer.stats()
+        return SolveOutput(
+            x=self._x.copy(),
+            lam_x=self._lam_x.copy(),
+            lam_g=self._lam_g.copy(),
+            success=bool(stats.get("success", False)),
+            status=str(stats.get("return_status", "?")),
+            iterations=int(stats.get("iter_count", 0)),
+        )
 
 
 def shift_trajectory(traj: Trajectory, steps: int, dt: float) -> Trajectory:
@@ -334,6 +409,20 @@ def shift_trajectory(traj: Trajectory, steps: int, dt: float) -> Trajectory:
         if v[k + 1] <= 0.0:
             v[k + 1], a[k + 1] = 0.0, 0.0
     return Trajectory(s=s, v=v, a=a, j=j)
+
+
+def shift_block(values: FloatArray, steps: int, stride: int) -> FloatArray:
+    """A stage-ordered vector of N stages of `stride` entries and a shorter final block (primal
+    duals `lam_x`: `STRIDE` per stage; row duals `lam_g`: `ROWS_PER_STAGE`) advanced by `steps`
+    stages; the vacated stages repeat the last one, the final block stays."""
+    if steps <= 0:
+        return values.copy()
+    n_final = values.shape[0] % stride
+    n = (values.shape[0] - n_final) // stride
+    steps = min(steps, n)
+    stages = values[: n * stride].reshape(n, stride)
+    out_stages = np.concatenate((stages[steps:], np.repeat(stages[-1:], steps, axis=0)))
+    return np.concatenate((out_stages.ravel(), values[n * stride :]))
 
 
 def cold_trajectory(
