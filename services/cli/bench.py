@@ -10,6 +10,7 @@ import click
 
 BENCHMARKS: dict[str, str] = {
     "mtla": "services.advisory.bench:mtla",
+    "nmpc": "services.advisory.nmpc_bench:nmpc",
     "scenario": "simulator.bench:scenario",
     "sweep": "simulator.bench:sweep",
 }
