@@ -4,10 +4,16 @@ For each vehicle the edge keeps the latest CAN and tyre samples that reached it;
 that reaches it is localized (map matching: fix -> abscissa s, paper "Localization" block) and
 handed with the latest CAN speed/acceleration to the driver's edge half (`Driver.advise`), whose
 wall time is measured. A fix off the road gives no advice (counted). "Now" is the sample's time.
+
+The runner talks to an edge through `VehicleEdge`: each step it hands over the messages that
+reached the edge (`exchange`) and sends the advices returned down the link. `Edge` is the
+in-process one; `simulator.zenoh_edge.ZenohEdge` answers the same call through the real services.
 """
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from services.contract.models import CanSample, GpsSample, TyreSample
 from services.geometry.matching import MapMatcher
@@ -25,6 +31,23 @@ class EdgeStats:
     off_road: int = 0
     advices: int = 0
     compute_ms: list[float] = field(default_factory=list)
+
+
+class VehicleEdge(Protocol):
+    """The edge of one vehicle's run, as the runner uses it."""
+
+    stats: EdgeStats
+
+    def exchange(
+        self, t_s: float, arrivals: Sequence[tuple[float, VehicleMessage]]
+    ) -> list[tuple[float, Advice]]:
+        """At step time `t_s`, take the (arrival time, message) pairs that reached the edge, in
+        arrival order; return (time the advice left the edge, advice) pairs, in order."""
+        ...
+
+    def close(self) -> None:
+        """The run is over (the vehicle left the road or the scenario ended)."""
+        ...
 
 
 class Edge:
@@ -68,3 +91,17 @@ class Edge:
         if advice is not None:
             self.stats.advices += 1
         return advice
+
+    def exchange(
+        self, t_s: float, arrivals: Sequence[tuple[float, VehicleMessage]]
+    ) -> list[tuple[float, Advice]]:
+        """Answer each arrived message in turn; an advice leaves when its sample arrived."""
+        out: list[tuple[float, Advice]] = []
+        for arrived_at, message in arrivals:
+            advice = self.receive(message)
+            if advice is not None:
+                out.append((arrived_at, advice))
+        return out
+
+    def close(self) -> None:
+        """Nothing to release in process."""

@@ -14,6 +14,10 @@ ends when the front reaches the road end or at `duration_s`. Random numbers (sen
 loss, driver) come from generators seeded by (seed, vehicle id), so every driver meets the same
 noise and the same lost messages, and a run is deterministic for a seed.
 
+Where the advice is computed is the edge's business (`simulator.edge.VehicleEdge`): in process
+by default, or through the real services when given an `edge_factory` (`tla scenario run
+--via-zenoh`, `simulator.lockstep`); everything else, the link included, stays the same.
+
 Trace rows (the CSV of SCENARIOS.md): row k holds the state at t_k (time, front abscissa,
 speed, cumulative battery energy) and the step that starts there (acceleration held over
 [t_k, t_k+dt), jerk (a_k - a_{k-1})/dt, warning, v_ref, a_ref, instantaneous battery power at
@@ -42,7 +46,7 @@ from simulator.drivers import (
     Observation,
     make_driver,
 )
-from simulator.edge import Edge, VehicleMessage
+from simulator.edge import Edge, VehicleEdge, VehicleMessage
 from simulator.energy import AecMeter, EnergyModel
 from simulator.friction import FrictionMap
 from simulator.link import Link, LinkStats
@@ -58,6 +62,9 @@ STOP_AT_LIGHT_M = 30.0
 """A stop within this distance before a stop line is attributed to that light (choice)."""
 SPEED_TOL_MPS = 1e-6
 """Speeds within this of the limit do not count as speeding."""
+
+EdgeFactory = Callable[[Driver, VehicleSpec, RoadGeometry], VehicleEdge]
+"""Makes the edge of one advised (driver, vehicle) run (default: the in-process `Edge`)."""
 
 COLUMNS = (
     "t_s",
@@ -203,8 +210,13 @@ def run_vehicle(
     *,
     road: Road | None = None,
     on_steps: Callable[[int], None] | None = None,
+    edge_factory: EdgeFactory | None = None,
 ) -> VehicleRun:
-    """Run one vehicle with one driver over the scenario (see the module docstring)."""
+    """Run one vehicle with one driver over the scenario (see the module docstring).
+
+    `edge_factory` makes the edge of an advised driver (default: the in-process `Edge`); the
+    edge is closed when the run ends normally (its maker closes it on an error).
+    """
     road = road or road_from_scenario(scenario)
     geometry = RoadGeometry.from_road(road)
     signals = controllers_from_scenario(scenario, config.spat_refresh_s)
@@ -232,7 +244,11 @@ def run_vehicle(
     latency = scenario.network.latency_ms / 1e3
     uplink: Link[VehicleMessage] = Link(latency, scenario.network.loss, rng_up)
     downlink: Link[Advice] = Link(latency, scenario.network.loss, rng_down)
-    edge = Edge(driver, geometry)
+    edge: VehicleEdge = (
+        edge_factory(driver, vehicle, geometry)
+        if edge_factory is not None and driver.advised
+        else Edge(driver, geometry)
+    )
 
     out = VehicleRun(
         driver=driver.name,
@@ -288,10 +304,8 @@ def run_vehicle(
                 if msg is not None:
                     uplink.send(state.t_s, msg)
             # 2. edge answers what arrived; 3. the vehicle takes the advice that arrived
-            for arrived_at, msg in uplink.receive(state.t_s):
-                adv = edge.receive(msg)
-                if adv is not None:
-                    downlink.send(arrived_at, adv)
+            for left_at, adv in edge.exchange(state.t_s, uplink.receive(state.t_s)):
+                downlink.send(left_at, adv)
             for _, adv in downlink.receive(state.t_s):
                 advice = adv
                 out.advices_delivered += 1
@@ -346,6 +360,7 @@ def run_vehicle(
         a, cmd = last
         force_end = dyn.force_for(a, state.v_mps) if state.v_mps > 0.0 else 0.0
         add_row(state, cmd, a=a, jerk=0.0, force=force_end, mu=fmap.mu_at(state.s_m))
+    edge.close()
     out.battery_j = energy_j
     out.compute_ms = edge.stats.compute_ms
     out.uplink, out.downlink = uplink.stats, downlink.stats
@@ -359,16 +374,20 @@ def run_scenario(
     scenario: Scenario,
     drivers: Sequence[str],
     config: RunConfig | None = None,
+    *,
+    edge_factory: EdgeFactory | None = None,
+    driver_factory: Callable[[str], Driver] = make_driver,
 ) -> ScenarioRun:
     """Run every vehicle of `scenario` with each driver named (registry names, in order).
 
     Raises ScenarioError or KeyError (unknown driver) before anything runs, and
-    `DriverUnavailableError` if a driver's module cannot be loaded.
+    `DriverUnavailableError` if a driver's module cannot be loaded. `edge_factory` is passed to
+    `run_vehicle`; `driver_factory` makes the drivers (default: the registry's).
     """
     config = config or RunConfig()
     check_runnable(scenario, drivers)
     road = road_from_scenario(scenario)
-    made = {name: [make_driver(name) for _ in scenario.vehicles] for name in drivers}
+    made = {name: [driver_factory(name) for _ in scenario.vehicles] for name in drivers}
     total = sum(steps_for(scenario, v, config.dt_s) for v in scenario.vehicles) * len(drivers)
     runs: dict[str, list[VehicleRun]] = {}
     with tqdm(
@@ -382,7 +401,15 @@ def run_scenario(
     ) as bar:
         for name in drivers:
             runs[name] = [
-                run_vehicle(scenario, drv, veh, config, road=road, on_steps=bar.update)
+                run_vehicle(
+                    scenario,
+                    drv,
+                    veh,
+                    config,
+                    road=road,
+                    on_steps=bar.update,
+                    edge_factory=edge_factory,
+                )
                 for drv, veh in zip(made[name], scenario.vehicles, strict=True)
             ]
     return ScenarioRun(scenario, config, road, controllers_from_scenario(scenario), runs)
