@@ -32,6 +32,11 @@ Choices where the paper is silent (documented and tested):
   MTLA's `dead_band_mps`): above it green (speed up), below minus it red (slow down), else none
   — the MTLA's semantics (green when v_ref > v, red when v_ref < v); a warning stays on until the
   change falls below half the band (hysteresis). No warning when the MTLA is not active.
+- *Two solvers.* The same OCP is built twice: for warm starts with a small initial barrier
+  parameter (`mu_init`, fast when the guess is close) and for cold starts with fatrop's
+  robust defaults (`cold_mu_init` 0.1, bound push 1e-2). A vehicle without a warm start, or
+  whose warm solve fails, is solved by the second from a guess integrated from the reference
+  (within the deadline), before any fallback.
 - *Warm start.* Per vehicle: the last optimal trajectory shifted by the time elapsed (whole
   steps), extrapolated with zero jerk (with ipopt also its multipliers, shifted: a full warm
   start; fatrop takes a primal start only); none (a cold start from the reference) after more than
@@ -41,6 +46,7 @@ Build once, solve many: `NmpcAdvisor` builds the solver once (per process, share
 vehicle); each call passes only numbers. Units: m, s, m/s, m/s², m/s³.
 """
 
+import dataclasses
 import logging
 import math
 import time
@@ -217,6 +223,9 @@ class NmpcAdvisor:
         ):
             raise ValueError("constraint_params must use the NMPC's horizon_s and dt_s")
         self.solver = NmpcSolver(params)
+        self.cold_solver = NmpcSolver(
+            dataclasses.replace(params, mu_init=params.cold_mu_init, bound_push=1e-2)
+        )
         self._warm: dict[str, _Warm] = {}
         self._numbers: dict[VehicleModel, VehicleNumbers] = {}
 
@@ -291,53 +300,66 @@ class NmpcAdvisor:
         )
         warm = self._warm.get(vehicle_id)
         previous_warning: Warning = warm.warning if warm is not None else "none"
-        lam_x0 = lam_g0 = None
+        attempts: list[
+            tuple[NmpcSolver, Trajectory | None, FloatArray | None, FloatArray | None]
+        ] = []
         if warm is not None and -1e-9 <= t_s - warm.t_s <= pr.max_shift_s + 1e-9:
             steps = round((t_s - warm.t_s) / pr.dt_s)
-            guess = shift_trajectory(warm.traj, steps, pr.dt_s)
+            lam_x0 = lam_g0 = None
             if warm.lam_x is not None and warm.lam_g is not None:
                 lam_x0 = shift_block(warm.lam_x, steps, STRIDE)
                 lam_g0 = shift_block(warm.lam_g, steps, ROWS_PER_STAGE)
-        else:
-            guess = cold_trajectory(x0, v_ref, bounds.s_max, pr.dt_s)
-        w0 = self.solver.pack(guess, s_m)
-        w0[:3] = (0.0, x0[1], x0[2])
+            attempts.append(
+                (self.solver, shift_trajectory(warm.traj, steps, pr.dt_s), lam_x0, lam_g0)
+            )
+        attempts.append((self.cold_solver, None, None, None))  # guess made only if needed
         failure = ""
         iterations = 0
         traj: Trajectory | None = None
         out: SolveOutput | None = None
-        try:
-            out = self.solver.solve(
-                x0=x0,
-                v_ref=v_ref,
-                a_ref=a_ref,
-                bounds=bounds,
-                veh=veh,
-                mu=mu,
-                w0=w0,
-                lam_x0=lam_x0,
-                lam_g0=lam_g0,
-            )
-        except RuntimeError as exc:
-            failure = f"solver raised: {exc}"
-        else:
-            iterations = out.iterations
+        for solver, shifted, lam_x0, lam_g0 in attempts:
+            if (time.perf_counter() - t_start) * 1e3 > pr.deadline_ms:
+                failure = failure or "no time left for a solve"
+                break
+            guess = shifted or cold_trajectory(x0, v_ref, bounds.s_max, pr.dt_s)
+            w0 = solver.pack(guess, s_m)
+            w0[:3] = (0.0, x0[1], x0[2])
+            try:
+                out = solver.solve(
+                    x0=x0,
+                    v_ref=v_ref,
+                    a_ref=a_ref,
+                    bounds=bounds,
+                    veh=veh,
+                    mu=mu,
+                    w0=w0,
+                    lam_x0=lam_x0,
+                    lam_g0=lam_g0,
+                )
+            except RuntimeError as exc:
+                failure = f"solver raised: {exc}"
+                continue
+            iterations += out.iterations
             if not out.success:
                 failure = f"solver status {out.status}"
-            else:
-                cand = self.solver.unpack(out.x, s_m)
-                bad = check_trajectory(
-                    cand, x0=x0, bounds=bounds, veh=veh, mu=mu, dt=pr.dt_s, tol=pr.check_tol
-                )
-                if bad:
-                    failure = "violates " + ", ".join(bad)
-                else:
-                    traj = cand
+                continue
+            cand = solver.unpack(out.x, s_m)
+            bad = check_trajectory(
+                cand, x0=x0, bounds=bounds, veh=veh, mu=mu, dt=pr.dt_s, tol=pr.check_tol
+            )
+            if bad:
+                failure = "violates " + ", ".join(bad)
+                continue
+            traj, failure = cand, ""
+            break
         solve_ms = (time.perf_counter() - t_start) * 1e3
         if traj is None or solve_ms > pr.deadline_ms:
-            reason = Reason.SOLVER_FAILED if traj is None else Reason.DEADLINE
-            if traj is not None:
-                failure = f"decision took {solve_ms:.2f} ms > deadline {pr.deadline_ms:g} ms"
+            late = solve_ms > pr.deadline_ms
+            reason = Reason.DEADLINE if late else Reason.SOLVER_FAILED
+            if late:
+                failure = f"decision took {solve_ms:.2f} ms > deadline {pr.deadline_ms:g} ms" + (
+                    f" ({failure})" if failure else ""
+                )
             log.warning("nmpc %s: %s; falling back to the MTLA reference", vehicle_id, failure)
             self._warm.pop(vehicle_id, None)
             return self._fallback(

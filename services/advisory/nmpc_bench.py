@@ -159,13 +159,18 @@ STRESS_CASES: tuple[tuple[float, float, float], ...] = (
 light is red from t = 0 and then green for 30 s."""
 
 
-def run_stress(advisor: NmpcAdvisor, model: VehicleModel, seconds: float = 40.0) -> CaseRun:
-    """A red light and a reference that runs it (see module doc), several starts."""
+def run_stress(
+    advisor: NmpcAdvisor,
+    model: VehicleModel,
+    seconds: float = 40.0,
+    cases: tuple[tuple[float, float, float], ...] = STRESS_CASES,
+) -> CaseRun:
+    """A red light and a reference that runs it (see module doc), from each of `cases`."""
     plant = Longitudinal(model)
     out = CaseRun("stress")
     n = advisor.params.n_intervals
     limit = 50.0 * KMH
-    for k, (dist, v0, red_s) in enumerate(STRESS_CASES):
+    for k, (dist, v0, red_s) in enumerate(cases):
         plan = FixedTimePlan(
             cycle_s=red_s + 30.0,
             offset_s=0.0,

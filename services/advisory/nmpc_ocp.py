@@ -69,6 +69,8 @@ class NmpcParams:
     """initial barrier parameter: small, the shifted warm start is close to the solution
     (measured on the closed loops of `tla bench nmpc`: 2.7 fatrop iterations on average against
     6.3 with fatrop's default 0.1)"""
+    cold_mu_init: float = 0.1
+    """initial barrier parameter of the cold-start solver (fatrop's default)"""
     bound_push: float = 1e-4
     """how far the initial point is pushed inside its bounds (fatrop `bound_push` and
     `bound_frac`; ipopt `warm_start_bound_push`/`_frac`/`_mult_bound_push`)"""

@@ -155,17 +155,15 @@ def _steps(t: float, dt: float) -> int:
     return max(0, math.ceil(t / dt - 1e-9))
 
 
-def stop_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witness | None:
-    """The fastest grid-aligned stop from (v0, a0) over n intervals (see module doc), or None
-    when no such schedule respects the limits (a state outside `project_accel`'s set)."""
-    if v0 <= 0.0 and a0 <= 0.0:
-        return integrate(0.0, 0.0, np.zeros(n), dt)
+def _three_phase(v0: float, a0: float, lim: Limits, dt: float) -> FloatArray | None:
+    """The jerk of each interval of a grid-aligned brake-hold-release stop landing exactly on
+    v = a = 0, or None if no such schedule respects the limits."""
     phases = _stop_phases(v0, a0, lim)
     if len(phases) == 1:
         return None
     (_, t1), (_, t2), (_, t3) = phases
     n1, n2, n3 = max(_steps(t1, dt), 1), _steps(t2, dt), max(_steps(t3, dt), 1)
-    for _ in range(8):
+    for _ in range(12):
         ap = -(v0 + a0 * n1 * dt / 2.0) / (dt * ((n1 + n3) / 2.0 + n2))
         j1 = (ap - a0) / (n1 * dt)
         j3 = -ap / (n3 * dt)
@@ -173,18 +171,54 @@ def stop_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witnes
             return None
         if ap < lim.a_lo - 1e-12:
             n2 += 1
-        elif j1 < lim.j_min - 1e-12 or j1 > lim.j_max + 1e-12:
+        elif j1 < lim.j_min - 1e-12:
             n1 += 1
+        elif j1 > lim.j_max + 1e-12:
+            if n2 == 0:
+                return None
+            n2 -= 1  # rounding up left too much time: hold one interval less
         elif j3 > lim.j_max + 1e-12:
             n3 += 1
         else:
-            jerk = np.zeros(max(n, n1 + n2 + n3))
+            jerk = np.zeros(n1 + n2 + n3)
             jerk[:n1] = j1
-            jerk[n1 + n2 : n1 + n2 + n3] = j3
-            w = integrate(v0, a0, jerk[:n], dt)
-            w.v[w.v < 0.0] = 0.0  # round-off at the end of the release
-            return w
+            jerk[n1 + n2 :] = j3
+            return jerk
     return None
+
+
+def stop_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witness | None:
+    """The fastest grid-aligned stop from (v0, a0) over n intervals (see module doc), or None
+    for a state outside `project_accel`'s set.
+
+    When no brake-hold-release schedule lands exactly on v = 0 (already braking at the limit,
+    or so hard close to rest that the release alone nearly stops the vehicle), the current
+    deceleration is held for as many whole intervals as leave a speed >= 0 after the release
+    (the uniform jerk bringing a to 0 in the fewest whole intervals), and the stop from that
+    small speed follows.
+    """
+    if v0 <= 0.0 and a0 <= 0.0:
+        return integrate(0.0, 0.0, np.zeros(n), dt)
+    jerk = _three_phase(v0, a0, lim, dt)
+    if jerk is None:
+        if a0 >= 0.0:
+            return None
+        n_rel = max(_steps(-a0 / lim.j_max, dt), 1)
+        n_hold = math.floor((v0 / -a0 - n_rel * dt / 2.0) / dt + 1e-9)
+        if n_hold < 0:
+            return None
+        first = np.concatenate((np.zeros(n_hold), np.full(n_rel, -a0 / (n_rel * dt))))
+        after = integrate(v0, a0, first, dt)
+        v1 = max(float(after.v[-1]), 0.0)
+        rest = _three_phase(v1, 0.0, lim, dt) if v1 > 1e-9 else np.zeros(0)
+        if rest is None:
+            return None
+        jerk = np.concatenate((first, rest))
+    full = np.zeros(max(n, jerk.shape[0]))
+    full[: jerk.shape[0]] = jerk
+    w = integrate(v0, a0, full[:n], dt)
+    w.v[w.v < 0.0] = 0.0  # round-off at the end of the release
+    return w
 
 
 def go_witness(v0: float, a0: float, lim: Limits, dt: float, n: int) -> Witness:
