@@ -85,6 +85,8 @@ class ZenohRunOptions:
     listen: tuple[str, ...] = ()
     """Endpoints the embedded peer listens on (default: a free loopback port)."""
     deadline_s: float = DEFAULT_DEADLINE_S
+    ready_timeout_s: float = READY_TIMEOUT_S
+    """How long to wait for connected services to be alive, s."""
 
 
 @dataclass
@@ -162,10 +164,12 @@ def _alive_services(session: zenoh.Session, site: str) -> set[str]:
     return found
 
 
-def check_connected(session: zenoh.Session, scenario: Scenario, site: str) -> float | None:
+def check_connected(
+    session: zenoh.Session, scenario: Scenario, site: str, timeout_s: float = READY_TIMEOUT_S
+) -> float | None:
     """Wait until an active map and an advisory are alive on `site` and the map has the
     scenario's road; return the newest signal time the map holds (None if none), s."""
-    deadline = time.monotonic() + READY_TIMEOUT_S
+    deadline = time.monotonic() + timeout_s
     alive: set[str] = set()
     while not {"activemap", "advisory"} <= alive:
         alive = _alive_services(session, site)
@@ -173,7 +177,7 @@ def check_connected(session: zenoh.Session, scenario: Scenario, site: str) -> fl
             missing = {"activemap", "advisory"} - alive
             raise LockstepError(
                 f"no {' and no '.join(sorted(missing))} alive on site {site!r} "
-                f"(liveliness {keys.alive_all(site)}) within {READY_TIMEOUT_S:g} s"
+                f"(liveliness {keys.alive_all(site)}) within {timeout_s:g} s"
             )
         time.sleep(0.05)
     road_key = keys.MAP_ROAD.key(site=site, road=scenario.road.id)
@@ -218,7 +222,7 @@ def _session_and_services(
     if options.connect is not None:
         session = open_session(options.connect)
         try:
-            newest = check_connected(session, scenario, options.site)
+            newest = check_connected(session, scenario, options.site, options.ready_timeout_s)
             yield session, None, "connected", newest
         finally:
             session.close()  # type: ignore[no-untyped-call]

@@ -1,0 +1,93 @@
+"""`tla simulate`: publish a scenario in (scaled) real time on Zenoh (see `simulator.live`).
+
+    tla simulate [--scenario FILE] [--speed X] [--driver mtla|baseline|nmpc] [--loop]
+                 [--site S] [--seed N] [--dt S] [--instance ID]
+                 [--connect EP] [--listen EP] [--zenoh-config FILE] [--mode M] [--multicast]
+
+The default scenario is the paper's road. It needs an active map (`tla activemap --map FILE`)
+and, for advised drivers, an advisory service (`tla advisory --mode mtla|nmpc`) on the same
+site: join them with `--connect` or `--listen`. Arguments are checked before anything starts
+(exit code 2 naming the option). SIGINT and SIGTERM stop it cleanly (exit 0); without `--loop`
+it also ends, with exit 0, when the scenario is over.
+"""
+
+import logging
+from pathlib import Path
+
+import click
+import zenoh
+
+from scenarios import PAPER_CORRIDOR
+from services.activemap.main import check_cli_id, load_map
+from services.common.runner import run_until_signalled
+from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
+from services.contract import keys
+from simulator.live import LiveConfig, Simulation
+
+log = logging.getLogger("tla.simulator")
+
+
+@click.command()
+@click.option(
+    "--scenario",
+    "scenario_file",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=PAPER_CORRIDOR,
+    show_default="the paper's road",
+    help="Scenario file.",
+)
+@click.option(
+    "--speed",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=1.0,
+    show_default=True,
+    help="Simulated seconds per wall second (2: twice real time).",
+)
+@click.option(
+    "--driver",
+    type=click.Choice(["mtla", "baseline", "nmpc"]),
+    default="mtla",
+    show_default=True,
+    help="Driver of every vehicle; mtla and nmpc follow the advisories they receive.",
+)
+@click.option("--loop", is_flag=True, help="Start the scenario again when it is over.")
+@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option(
+    "--dt",
+    "dt_s",
+    type=click.FloatRange(min=0.0, max=1.0, min_open=True),
+    default=0.1,
+    show_default=True,
+    help="Control step, simulated s.",
+)
+@click.option("--instance", default="sim", show_default=True, help="Instance id.")
+@zenoh_options
+def simulate(
+    *,
+    scenario_file: Path,
+    speed: float,
+    driver: str,
+    loop: bool,
+    site: str,
+    seed: int,
+    dt_s: float,
+    instance: str,
+    zenoh_settings: ZenohSettings,
+) -> None:
+    """Publish a scenario's SPaT and vehicles in real time; advised drivers follow the advice."""
+    site = check_cli_id(site, "--site")
+    instance = check_cli_id(instance, "--instance")
+    scenario = load_map(scenario_file, "--scenario")
+    config = LiveConfig(
+        site=site, driver=driver, speed=speed, loop=loop, dt_s=dt_s, seed=seed, instance=instance
+    )
+    try:
+        session = zenoh.open(build_config(zenoh_settings))
+    except zenoh.ZError as exc:
+        raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+    with session:
+        run_until_signalled(Simulation(session, scenario, config).run)
+
+
+__all__ = ["simulate"]
