@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "advise": "services.advisory.cli:advise",
     "bench": "services.cli.bench:bench",
     "hmi": "hmi.main:hmi",
+    "health": "services.cli.health:health",
     "simulate": "simulator.simulate_cli:simulate",
     "status": "services.cli.status:status",
 }
