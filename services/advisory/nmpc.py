@@ -15,8 +15,11 @@ Choices where the paper is silent (documented and tested):
   and moves what cannot be met to them (`PositionBounds.relaxed`, `NmpcResult.relaxed`), so a
   position bound never makes the OCP infeasible. (An exact-penalty slack on the bounds was tried
   first: fatrop converges badly on it.)
-- *No terminal constraint* (as the paper): the horizon (6 s) is longer than the jerk-limited stop
-  from the urban limit, and the stress benchmark checks that the closed loop never crosses a red.
+- *No terminal constraint* (as the paper). A plan may therefore reach a red line at the end of
+  the horizon still moving (see the golden test); only its first step is applied, and every next
+  plan must again stay before the line for 6 s, which is longer than the jerk-limited stop from
+  the urban limit (about 5.3 s from 50 km/h at 2 m/s³); the stress benchmark and tests check
+  that the closed loop never crosses a red.
 - *Measured acceleration.* It is moved into the set from which the OCP is feasible
   (`nmpc_reach.project_accel`) before the solve; the profile starts from that value.
 - *Friction.* One μ for the horizon (the caller passes the lowest on the reachable stretch).
