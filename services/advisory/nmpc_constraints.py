@@ -55,8 +55,12 @@ Choices where the paper is silent (each one tested):
   (``"dilemma"``). A red the vehicle cannot respect is never turned into running it
   (``"cannot-stop"`` is reported). Last, any bound that still contradicts a witness is moved to
   it (s_max up to the fastest stop + `RELAX_M`, s_min down to the fastest progress - `RELAX_M`):
-  the vehicle stops as early as it physically can, and the OCP is never infeasible because of
-  a position bound (`PositionBounds.relaxed`).
+  the vehicle stops as early as it physically can (`PositionBounds.relaxed`). Each kind of
+  bound alone is then met by a witness, so a position bound does not make the OCP infeasible;
+  only contradictory bounds of two lights at once (must clear one, cannot stop for the next,
+  lights a few metres apart) could remain, and the solve would fail and fall back. The
+  witnesses are computed only when a bound can matter (a "beyond" bound, or a "before" bound
+  within the farthest reach of the horizon), so free roads pay nothing for them.
 - *Empty intersection* (s_min > s_max at a node, i.e. inconsistent decisions for two lights):
   the upper bound wins (s_min is dropped at that node): never force the vehicle across a line.
 """
