@@ -1,4 +1,5 @@
-"""`tla activemap` and `tla demo` as subprocesses, checked by a client that uses only `zenoh`,
+"""`tla activemap` as a subprocess (and `tla demo` refusing a bad file; the running demo is
+tested in tests/e2e/test_demo.py), checked by a client that uses only `zenoh`,
 `json` and `jsonschema` (the project only writes the schemas, with `tla schema --out`)."""
 
 import json
@@ -177,23 +178,6 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
         )
         assert result.returncode == 2, (extra, result.stderr)
         assert name in result.stderr
-
-
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_demo_starts_the_active_map_and_stops_on_a_signal(tmp_path: Path, sig: int) -> None:
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    proc = Process(["demo", "--listen", endpoint], clean_env(tmp_path))
-    try:
-        line = proc.wait_for_line("tla demo:")
-        assert "only the active map" in line and endpoint in line
-        proc.wait_for_line("serving site demo")
-        with client(endpoint) as session:
-            assert len(get_map(session, "tla/demo/map/signal/*", want=4)) == 4
-        assert proc.interrupt(sig) == 0
-        assert any("stopped" in line for line in proc.lines)
-    finally:
-        proc.kill()
-    assert not (tmp_path / "data").exists()  # the demo writes no database
 
 
 def test_demo_refuses_a_bad_scenario(tmp_path: Path) -> None:
