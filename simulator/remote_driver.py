@@ -9,18 +9,24 @@ ids, profile). Choices:
   the profile: node 0 at the sample's time and abscissa (`Advisory.s_m`), abscissas integrated
   with the OCP's own model (the triple integrator with piecewise-constant jerk,
   s[k+1] = s[k] + v[k]·dt + a[k]·dt²/2 + j[k]·dt³/6, j[k] = (a[k+1] - a[k])/dt); it counts as a
-  successful solve unless the reason is `solver-failed` or `deadline` (the NMPC's fallbacks).
+  successful solve unless the reason is `solver-failed` or `deadline` (the NMPC's fallbacks);
+  its `mtla` is the MTLA decision as far as the Advisory carries it (`MtlaResult`: active
+  unless the reason is `inactive` or `no-signal-data`, the MTLA's only inactive outcomes; v_ref,
+  admissible speeds, targets without their planned arrival, N_green; a_ref and the warning are
+  the NMPC's, which is what the Advisory has).
 
 `RemoteDriver` is an advised driver with only its vehicle half (`AdviceFollower` for `mtla`,
 `NmpcFollower` for `nmpc`); its `advise` is never called, the service answers instead, so no
 solver is built in the simulator's process.
 """
 
+import math
 from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
 
+from services.advisory.mtla import MtlaResult, PlannedPass
 from services.contract.models import Advisory, Reason
 from simulator.drivers.base import Advice, Command, DriverContext, EdgeSample, Observation
 
@@ -30,6 +36,30 @@ FALLBACK_REASONS = frozenset({Reason.SOLVER_FAILED.value, Reason.DEADLINE.value}
 """Reasons of an NMPC advisory that fell back to the non-optimal reference."""
 ADVISED = ("mtla", "nmpc")
 """Drivers whose advice can come from the advisory service (its `--mode`)."""
+
+
+INACTIVE_REASONS = frozenset({Reason.INACTIVE.value, Reason.NO_SIGNAL_DATA.value})
+"""Reasons with which the MTLA is not active (`services.advisory.mtla.advise_mtla`)."""
+
+
+def mtla_part(advisory: Advisory, sample_t_s: float, v_mps: float) -> MtlaResult:
+    """The MTLA decision an `Advisory` carries (see the module docstring)."""
+    return MtlaResult(
+        active=advisory.reason not in INACTIVE_REASONS,
+        warning=advisory.warning,
+        reason=advisory.reason,
+        v_ref_mps=advisory.v_ref_mps,
+        a_ref_mps2=advisory.a_ref_mps2,
+        v_adm_mps=advisory.v_adm_mps,
+        targets=tuple(
+            PlannedPass(t.signal_id, t.s_m, t.green_index, t.window, math.nan)
+            for t in advisory.targets
+        ),
+        n_green=advisory.n_green or 0,
+        t_s=sample_t_s,
+        s_m=advisory.s_m if advisory.s_m is not None else 0.0,
+        v_mps=v_mps,
+    )
 
 
 def _nmpc_detail(advisory: Advisory, sample_t_s: float) -> object:
@@ -56,6 +86,7 @@ def _nmpc_detail(advisory: Advisory, sample_t_s: float) -> object:
         reason=advisory.reason,
         solve_ms=advisory.compute_ms,
         warning=advisory.warning,
+        mtla=mtla_part(advisory, sample_t_s, float(v[0])),
     )
 
 

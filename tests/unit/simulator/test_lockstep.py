@@ -92,6 +92,27 @@ def test_the_paper_road_through_zenoh_is_the_in_process_run(paper_scenario: Scen
     )
 
 
+def test_the_paper_road_with_nmpc_through_zenoh_is_the_in_process_run(
+    paper_scenario: Scenario,
+) -> None:
+    """The NMPC advisory (CasADi solver built in the service) and the NMPC follower fed from
+    the Advisory's profile drive as the in-process NMPC driver does."""
+    zrun = run_via_zenoh(paper_scenario, ["nmpc"])
+    local = run_scenario(paper_scenario, ["nmpc"])
+    via, ref = summarize(zrun.result)["nmpc"], summarize(local)["nmpc"]
+    same_outcome(via, ref)
+    assert via["stops"] == 0 and via["warnings"] == ref["warnings"]
+    assert zenoh_summary(zrun)["nmpc"]["zenoh"]["advisory_mode"] == "nmpc"
+    gap = largest_gap(zrun.result, local, "nmpc")
+    # The solver has a wall-clock deadline: a decision that misses it falls back to the MTLA
+    # reference, in process or in the service, so the two runs may part at one step or two.
+    assert gap < 0.5, gap
+    print(
+        f"\nNMPC paper road via Zenoh: largest speed gap {gap:.1e} m/s, energy "
+        f"{via['energy_kwh_per_100km']:.6f} vs {ref['energy_kwh_per_100km']:.6f} kWh/100 km"
+    )
+
+
 def test_a_slow_lossy_link_stays_in_simulated_time(make_one_light: ScenarioFactory) -> None:
     """Latency longer than a step (fixes arrive two steps later) and 5 % loss each way."""
     scen = make_one_light(

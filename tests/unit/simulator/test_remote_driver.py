@@ -99,6 +99,25 @@ def test_an_nmpc_profile_gives_back_the_trajectory_of_the_ocp_model(
     assert adv.profile_a_mps2 == tuple(a) and adv.profile_dt_s == dt
 
 
+def test_an_nmpc_advice_carries_the_mtla_decision_the_follower_needs() -> None:
+    prof = Profile(dt_s=0.1, v_mps=[10.0, 10.1, 10.2], a_mps2=[1.0, 1.0, 1.0])
+    adv = advice_from_advisory(
+        advisory(mode="nmpc", profile=prof, n_green=2, v_adm_mps=(11.0, 13.0)), 4.0
+    )
+    assert adv is not None and isinstance(adv.detail, NmpcResult)
+    mtla = adv.detail.mtla
+    assert mtla is not None and mtla.active and mtla.n_green == 2
+    assert [p.signal_id for p in mtla.targets] == ["TL1", "TL2"]
+    assert mtla.targets[1].window == (60.0, 70.0) and mtla.v_adm_mps == (11.0, 13.0)
+    assert (mtla.t_s, mtla.s_m, mtla.v_mps) == (4.0, 40.0, 10.0)
+    for reason in (Reason.INACTIVE, Reason.NO_SIGNAL_DATA):
+        inactive = advice_from_advisory(
+            advisory(mode="nmpc", profile=prof, reason=reason.value, warning="none"), 4.0
+        )
+        assert inactive is not None and isinstance(inactive.detail, NmpcResult)
+        assert inactive.detail.mtla is not None and not inactive.detail.mtla.active
+
+
 def test_an_nmpc_fallback_is_not_a_successful_solve() -> None:
     prof = Profile(dt_s=0.2, v_mps=[10.0, 10.0, 10.0], a_mps2=[0.0, 0.0, 0.0])
     for reason in (Reason.SOLVER_FAILED, Reason.DEADLINE):
