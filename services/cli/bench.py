@@ -9,6 +9,7 @@ import importlib
 import click
 
 BENCHMARKS: dict[str, str] = {
+    "lockstep": "simulator.lockstep_bench:lockstep",
     "mtla": "services.advisory.bench:mtla",
     "nmpc": "services.advisory.nmpc_bench:nmpc",
     "scenario": "simulator.bench:scenario",
