@@ -113,13 +113,15 @@ class _Echo:
     def __init__(self) -> None:
         self.cond = threading.Condition()
         self.latest: dict[str, float] = {}
+        self.stale: dict[str, bool] = {}
 
     def put(self, state: SignalState) -> None:
         if state.timestamp is None:
             return
         with self.cond:
-            if state.timestamp > self.latest.get(state.signal_id, -math.inf):
+            if state.timestamp >= self.latest.get(state.signal_id, -math.inf):
                 self.latest[state.signal_id] = state.timestamp
+                self.stale[state.signal_id] = state.stale
                 self.cond.notify_all()
 
     def wait(self, wanted: dict[str, float], timeout_s: float) -> bool:
@@ -182,6 +184,11 @@ class LockstepBus:
             put_model(self.session, key, update)
             self._seen(update.timestamp)
         return self._echo.wait({u.signal_id: u.timestamp for u in updates}, timeout_s)
+
+    def stale(self, signal_ids: Collection[str]) -> list[str]:
+        """Those of `signal_ids` whose newest answered state the active map calls stale."""
+        with self._echo.cond:
+            return [s for s in signal_ids if self._echo.stale.get(s, False)]
 
     def publish(self, message: VehicleMessage) -> None:
         """Publish one vehicle sample on its key."""
@@ -273,6 +280,12 @@ class ZenohEdge:
                 f"the active map of site {bus.site!r} did not answer the SPaT of "
                 f"{', '.join(u.signal_id for u in first)} within {SPAT_ANSWER_TIMEOUT_S:g} s "
                 "(is it running with this scenario's map, and not fed by another simulator?)"
+            )
+        stale = bus.stale([u.signal_id for u in first])
+        if stale:
+            raise LockstepError(
+                f"the active map of site {bus.site!r} calls the fresh SPaT of {', '.join(stale)} "
+                "stale: its clock is ahead of this run (another simulator feeds that site?)"
             )
         self.zenoh.spat_updates += len(first)
         self._token: zenoh.LivelinessToken | None = bus.enter(vehicle_id)

@@ -19,7 +19,7 @@ from services.common.runner import BackgroundService
 from services.common.zenoh_io import declare_alive
 from services.common.zenoh_setup import ZenohSettings
 from services.contract import encode, keys
-from services.contract.models import Advisory
+from services.contract.models import Advisory, GpsSample
 from services.contract.scenario import Scenario, parse_scenario
 from simulator.lockstep import (
     ZenohRunOptions,
@@ -236,6 +236,33 @@ def test_fixes_nobody_answers_are_counted_as_misses(
     assert z["fixes"] == 29 and z["misses"] == 29 and z["advisories"] == 0
     run = zrun.result.runs["mtla"][0]
     assert run.advices_delivered == 0 and set(run.columns["warning"]) == {"none"}
+
+
+def test_a_site_whose_clock_is_ahead_of_the_run_is_refused(
+    peer: tuple[zenoh.Session, str], make_one_light: ScenarioFactory
+) -> None:
+    """Another vehicle's fix at t = 1000 s moved the active map's clock: a run from t = 0 would
+    only get stale signal data, so it stops at once and says why."""
+    session, endpoint = peer
+    scen = make_one_light([("green", 30.0), ("red", 30.0)], duration_s=3.0)
+    amap = ActiveMapService(
+        session, ActiveMap.from_scenario(scen), MapStore(MEMORY), site="ahead", instance="m"
+    )
+    with BackgroundService(amap.run, "activemap"):
+        assert amap.ready.wait(5.0)
+        fix = GpsSample(vehicle_id="other", timestamp=1000.0, lat=45.0, lon=9.0, heading_deg=90.0)
+        payload, encoding = encode(fix)
+        session.put(keys.VEHICLE_GPS.key(site="ahead", vehicle="other"), payload, encoding=encoding)
+        deadline = time.monotonic() + 5.0
+        while amap.core.now != 1000.0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        token = declare_alive(session, "ahead", "advisory", "ghost")
+        try:
+            options = ZenohRunOptions(site="ahead", connect=ZenohSettings(connect=[endpoint]))
+            with pytest.raises(LockstepError, match="calls the fresh SPaT of TL stale"):
+                run_via_zenoh(scen, ["mtla"], options=options)
+        finally:
+            token.undeclare()  # type: ignore[no-untyped-call]
 
 
 def test_the_bus_keeps_only_valid_advisories_of_vehicles_on_the_road(
