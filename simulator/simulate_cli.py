@@ -82,6 +82,10 @@ def simulate(
     config = LiveConfig(
         site=site, driver=driver, speed=speed, loop=loop, dt_s=dt_s, seed=seed, instance=instance
     )
+    if not (zenoh_settings.connect or zenoh_settings.listen or zenoh_settings.zenoh_config):
+        log.warning(
+            "no --connect, --listen or --zenoh-config: only this process will see the simulation"
+        )
     try:
         session = zenoh.open(build_config(zenoh_settings))
     except zenoh.ZError as exc:
