@@ -17,15 +17,18 @@ Answers:
   same vehicle before they were served).
 Liveliness: `tla/{site}/alive/advisory/{instance}`, declared last.
 
-Threads: Zenoh's callback threads only decode, check and file samples; the decisions run on
-`workers` worker threads. The GPS and CAN callbacks run directly on the thread that receives
-the samples (`zenoh.handlers.Callback(..., indirect=False)`): with zenoh-python's default each
-subscriber has its own Python thread, so a vehicle's CAN sample and the fix it sent right after
-were filed in either order (measured: about a third of the pairs reversed) and a decision could
-miss the speed measured with its fix; received directly, the samples of one sender are filed in
-the order it published them. Each vehicle has a one-slot mailbox holding only its newest fix (an
-advice for an old position is worthless): a newer fix replaces an unserved one, which is counted
-as superseded. A vehicle is served by one worker at a time, so its actor needs no lock.
+Threads: GPS and CAN samples arrive on one subscriber (`tla/{site}/vehicle/*/*`, other
+topics ignored) whose FIFO channel (`INTAKE_CAPACITY`) one intake thread drains: it decodes,
+checks and files every sample in the order received, so a vehicle's CAN sample is filed before
+the fix it sent right after it (two subscribers, each with its own thread, filed about a third
+of such pairs in reverse order). The intake takes every sample waiting at once, under the GIL,
+instead of one Python callback per sample: a callback must win the GIL from a busy worker for
+each sample (up to the 5 ms switch interval each), and under load that starved the intake —
+samples queued in Zenoh for seconds while the mailboxes saw none to replace. The decisions run
+on `workers` worker threads, never on Zenoh's threads. Each vehicle has a one-slot mailbox
+holding only its newest fix (an advice for an old position is worthless): a newer fix replaces
+an unserved one, which is counted as superseded. A vehicle is served by one worker at a time,
+so its actor needs no lock.
 With `--shard k/N` fixes of vehicles outside the shard are dropped by key, before decoding.
 An actor is created on a vehicle's first sample and dropped when its liveliness token goes away
 or after `vehicle_timeout_s` of silence (wall clock: this is housekeeping, not the algorithm).
@@ -71,6 +74,9 @@ from services.contract.keys import KeyPattern
 from services.contract.models import Contract
 
 SERVICE = "advisory"
+INTAKE_CAPACITY = 16_384
+"""GPS and CAN samples waiting for the intake thread at most; beyond, Zenoh stops reading the
+link (so the router drops what it cannot forward, as for any slow subscriber)."""
 ACTIVEMAP_SERVICE = "activemap"
 """The active map's service name in its liveliness token (`services.activemap.service`)."""
 DEFAULT_VEHICLE_TIMEOUT_S = 30.0
@@ -229,6 +235,27 @@ class AdvisoryService:
             actor.advisor.on_can(can)
         self.counters.accept(keys.VEHICLE_CAN.name)
 
+    def _intake(self, channel: "zenoh.handlers.Handler[zenoh.Sample]") -> None:
+        """The intake thread: wait for a sample, then file it and every one already waiting,
+        in order; returns when the subscriber is undeclared (the channel closes)."""
+        on_gps, on_can = self._on_gps, self._on_can
+        while True:
+            try:
+                sample: zenoh.Sample | None = channel.recv()
+            except zenoh.ZError:
+                return
+            while sample is not None:
+                key = str(sample.key_expr)
+                try:
+                    if key.endswith("/gps"):
+                        on_gps(sample)
+                    elif key.endswith("/can"):
+                        on_can(sample)
+                except Exception as exc:  # a bug must not stop the intake
+                    log.exception("filing a sample on %s failed", key)
+                    self.counters.reject("vehicle", "internal-error", f"{key}: {exc}")
+                sample = channel.try_recv()
+
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
         if sample.kind != zenoh.SampleKind.DELETE:
             return
@@ -329,16 +356,16 @@ class AdvisoryService:
             )
         )
         self._fetch_map()
-        self._declared.add(
+        vehicles = self._declared.add(
             session.declare_subscriber(
-                keys.VEHICLE_GPS.wildcard(site=site), _in_order(self._on_gps)
+                keys.vehicle_all(site), zenoh.handlers.FifoChannel(INTAKE_CAPACITY)
             )
         )
-        self._declared.add(
-            session.declare_subscriber(
-                keys.VEHICLE_CAN.wildcard(site=site), _in_order(self._on_can)
-            )
+        intake = threading.Thread(
+            target=self._intake, args=(vehicles.handler,), name="advisory-intake", daemon=True
         )
+        intake.start()
+        self._threads.append(intake)
         self._declared.add(
             session.liveliness().declare_subscriber(
                 keys.ALIVE_VEHICLE.wildcard(site=site), self._on_liveliness
@@ -373,17 +400,12 @@ class AdvisoryService:
                     await asyncio.wait_for(stop.wait(), sweep_every)
                 self._sweep()
         finally:
-            self._declared.close()
-            for _ in self._threads:
+            self._declared.close()  # closes the intake's channel: it returns
+            for _ in range(self.workers):
                 self._queue.put(None)
             for thread in self._threads:
                 thread.join(5.0)
             log.info("advisory %s stopped", self.instance)
-
-
-def _in_order(callback: Callable[[zenoh.Sample], None]) -> "zenoh.handlers.Callback[zenoh.Sample]":
-    """`callback` run on the receiving thread, so one sender's samples keep their order."""
-    return zenoh.handlers.Callback(callback, indirect=False)
 
 
 def _optimizer_factory(mode: str) -> Callable[[str], Optimizer] | None:

@@ -219,6 +219,11 @@ def map_all(site: str) -> str:
     return f"{PREFIX}/{check_id(site, 'site id')}/map/**"
 
 
+def vehicle_all(site: str) -> str:
+    """`tla/{site}/vehicle/*/*`: every vehicle topic (gps, can, tyre, advisory) of the site."""
+    return f"{PREFIX}/{check_id(site, 'site id')}/vehicle/*/*"
+
+
 def alive_all(site: str) -> str:
     """`tla/{site}/alive/**`: every liveliness token of the site."""
     return f"{PREFIX}/{check_id(site, 'site id')}/alive/**"

@@ -339,3 +339,26 @@ def test_workers_must_be_positive(mapped: Client) -> None:
 
     with pytest.raises(ValueError, match="workers must be >= 1"):
         AdvisoryService(mapped.session, site=SITE, instance="x", workers=0)
+
+
+def test_no_fix_is_decided_with_a_can_sample_older_than_the_one_sent_before_it(
+    mapped: Client, paper: PaperRoad, start_advisory: StartAdvisory
+) -> None:
+    """CAN then GPS, back to back, speeds rising: the intake files them in the order received,
+    so a decision uses the CAN sample sent just before its fix, or a newer one (one that came
+    in before the fix was served), never an older one. The speeds are admissible, so v_ref
+    is the speed used."""
+    start_advisory(workers=2)
+    speeds = [11.0 + 0.005 * k for k in range(100)]
+    for k, v in enumerate(speeds):
+        t = T0 + 0.01 * k
+        mapped.can(CanSample(vehicle_id="car1", timestamp=t, speed_mps=v))
+        mapped.gps(paper.fix("car1", 100.0 + 0.1 * k, t, speed_mps=None))
+        time.sleep(0.002)
+    got = mapped.collect(quiet_s=0.5)
+    assert got and got[-1].sample_timestamp == T0 + 0.01 * 99
+    for advisory in got:
+        k = round((advisory.sample_timestamp - T0) / 0.01)
+        assert advisory.warning == "none" and advisory.v_ref_mps is not None
+        assert advisory.v_ref_mps >= speeds[k], (k, advisory.v_ref_mps)
+    assert got[-1].v_ref_mps == speeds[-1]

@@ -244,3 +244,14 @@ def test_check_id_and_the_id_field_agree(text: str) -> None:
 def test_any_id_with_a_reserved_character_raises(prefix: str, bad: str, suffix: str) -> None:
     with pytest.raises(InvalidIdError):
         keys.MAP_ROAD.key(site="demo", road=prefix + bad + suffix)
+
+
+def test_vehicle_all_matches_every_vehicle_topic() -> None:
+    import zenoh  # noqa: PLC0415
+
+    from services.contract import keys  # noqa: PLC0415
+
+    expr = zenoh.KeyExpr(keys.vehicle_all("demo"))
+    for pattern in (keys.VEHICLE_GPS, keys.VEHICLE_CAN, keys.VEHICLE_TYRE, keys.VEHICLE_ADVISORY):
+        assert expr.intersects(zenoh.KeyExpr(pattern.key(site="demo", vehicle="v1")))
+    assert not expr.intersects(zenoh.KeyExpr(keys.MAP_ROAD.key(site="demo", road="r")))
