@@ -47,7 +47,21 @@ data:
         "default_permission": "deny",
         "rules": [
           {
-            "id": "activemap-routes",
+            "id": "activemap-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "activemap-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -58,22 +72,6 @@ data:
             "permission": "allow",
             "key_exprs": [
               "tla/**"
-            ]
-          },
-          {
-            "id": "activemap-ingest-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/ingest/spat/**",
-              "tla/*/ingest/limit/*",
-              "tla/*/vehicle/*/tyre",
-              "tla/*/vehicle/*/gps"
             ]
           },
           {
@@ -175,7 +173,21 @@ data:
             ]
           },
           {
-            "id": "advisory-routes",
+            "id": "advisory-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "advisory-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -186,21 +198,6 @@ data:
             "permission": "allow",
             "key_exprs": [
               "tla/**"
-            ]
-          },
-          {
-            "id": "advisory-read-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/map/**",
-              "tla/*/vehicle/*/gps",
-              "tla/*/vehicle/*/can"
             ]
           },
           {
@@ -245,9 +242,8 @@ data:
             ]
           },
           {
-            "id": "advisory-vehicles-in",
+            "id": "advisory-tokens-in",
             "messages": [
-              "declare_liveliness_subscriber",
               "liveliness_query"
             ],
             "flows": [
@@ -255,11 +251,12 @@ data:
             ],
             "permission": "allow",
             "key_exprs": [
-              "tla/*/alive/vehicle/*"
+              "tla/*/alive/vehicle/*",
+              "tla/*/alive/activemap/*"
             ]
           },
           {
-            "id": "advisory-vehicles-out",
+            "id": "advisory-tokens-out",
             "messages": [
               "liveliness_token"
             ],
@@ -268,7 +265,8 @@ data:
             ],
             "permission": "allow",
             "key_exprs": [
-              "tla/*/alive/vehicle/*"
+              "tla/*/alive/vehicle/*",
+              "tla/*/alive/activemap/*"
             ]
           },
           {
@@ -339,7 +337,21 @@ data:
             ]
           },
           {
-            "id": "hmi-routes",
+            "id": "hmi-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "hmi-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -350,22 +362,6 @@ data:
             "permission": "allow",
             "key_exprs": [
               "tla/**"
-            ]
-          },
-          {
-            "id": "hmi-watch-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/map/**",
-              "tla/*/vehicle/*/gps",
-              "tla/*/vehicle/*/can",
-              "tla/*/vehicle/*/advisory"
             ]
           },
           {
@@ -413,9 +409,8 @@ data:
             ]
           },
           {
-            "id": "hmi-watch-alive-in",
+            "id": "hmi-tokens-in",
             "messages": [
-              "declare_liveliness_subscriber",
               "liveliness_query"
             ],
             "flows": [
@@ -427,7 +422,7 @@ data:
             ]
           },
           {
-            "id": "hmi-watch-alive-out",
+            "id": "hmi-tokens-out",
             "messages": [
               "liveliness_token"
             ],
@@ -494,7 +489,21 @@ data:
             ]
           },
           {
-            "id": "operator-routes",
+            "id": "operator-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "operator-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -505,22 +514,6 @@ data:
             "permission": "allow",
             "key_exprs": [
               "tla/**"
-            ]
-          },
-          {
-            "id": "operator-watch-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/map/**",
-              "tla/*/vehicle/*/gps",
-              "tla/*/vehicle/*/can",
-              "tla/*/vehicle/*/advisory"
             ]
           },
           {
@@ -568,9 +561,8 @@ data:
             ]
           },
           {
-            "id": "operator-watch-alive-in",
+            "id": "operator-tokens-in",
             "messages": [
-              "declare_liveliness_subscriber",
               "liveliness_query"
             ],
             "flows": [
@@ -582,7 +574,7 @@ data:
             ]
           },
           {
-            "id": "operator-watch-alive-out",
+            "id": "operator-tokens-out",
             "messages": [
               "liveliness_token"
             ],
@@ -608,7 +600,21 @@ data:
             ]
           },
           {
-            "id": "controller-routes",
+            "id": "controller-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "controller-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -635,7 +641,21 @@ data:
             ]
           },
           {
-            "id": "simulator-routes",
+            "id": "simulator-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "simulator-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -678,21 +698,7 @@ data:
             ]
           },
           {
-            "id": "simulator-advice-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/vehicle/*/advisory",
-              "tla/*/map/**"
-            ]
-          },
-          {
-            "id": "simulator-advice-out",
+            "id": "simulator-watch-out",
             "messages": [
               "put"
             ],
@@ -786,7 +792,21 @@ data:
             ]
           },
           {
-            "id": "vehicle-routes",
+            "id": "vehicle-subscribe-in",
+            "messages": [
+              "declare_subscriber",
+              "declare_liveliness_subscriber"
+            ],
+            "flows": [
+              "ingress"
+            ],
+            "permission": "allow",
+            "key_exprs": [
+              "tla/**"
+            ]
+          },
+          {
+            "id": "vehicle-routes-out",
             "messages": [
               "declare_subscriber",
               "declare_queryable"
@@ -802,8 +822,7 @@ data:
           {
             "id": "vehicle-map-in",
             "messages": [
-              "query",
-              "declare_subscriber"
+              "query"
             ],
             "flows": [
               "ingress"
@@ -868,19 +887,6 @@ data:
             ]
           },
           {
-            "id": "vehicle-ego-advice-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/vehicle/ego/advisory"
-            ]
-          },
-          {
             "id": "vehicle-ego-advice-out",
             "messages": [
               "put"
@@ -934,19 +940,6 @@ data:
             ]
           },
           {
-            "id": "vehicle-contract-a-advice-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/vehicle/contract-a/advisory"
-            ]
-          },
-          {
             "id": "vehicle-contract-a-advice-out",
             "messages": [
               "put"
@@ -997,19 +990,6 @@ data:
             "permission": "allow",
             "key_exprs": [
               "tla/*/alive/vehicle/contract-b"
-            ]
-          },
-          {
-            "id": "vehicle-contract-b-advice-in",
-            "messages": [
-              "declare_subscriber"
-            ],
-            "flows": [
-              "ingress"
-            ],
-            "permission": "allow",
-            "key_exprs": [
-              "tla/*/vehicle/contract-b/advisory"
             ]
           },
           {
@@ -1113,8 +1093,8 @@ data:
           {
             "id": "activemap",
             "rules": [
-              "activemap-routes",
-              "activemap-ingest-in",
+              "activemap-subscribe-in",
+              "activemap-routes-out",
               "activemap-ingest-out",
               "activemap-map-in",
               "activemap-map-out",
@@ -1130,13 +1110,13 @@ data:
           {
             "id": "advisory",
             "rules": [
-              "advisory-routes",
-              "advisory-read-in",
+              "advisory-subscribe-in",
+              "advisory-routes-out",
               "advisory-read-out",
               "advisory-map-in",
               "advisory-map-out",
-              "advisory-vehicles-in",
-              "advisory-vehicles-out",
+              "advisory-tokens-in",
+              "advisory-tokens-out",
               "advisory-advice-in",
               "advisory-alive-in",
               "advisory-alive-out",
@@ -1150,13 +1130,13 @@ data:
           {
             "id": "hmi",
             "rules": [
-              "hmi-routes",
-              "hmi-watch-in",
+              "hmi-subscribe-in",
+              "hmi-routes-out",
               "hmi-watch-out",
               "hmi-get-in",
               "hmi-get-out",
-              "hmi-watch-alive-in",
-              "hmi-watch-alive-out",
+              "hmi-tokens-in",
+              "hmi-tokens-out",
               "hmi-alive-in",
               "hmi-alive-out",
               "hmi-stats-in",
@@ -1169,13 +1149,13 @@ data:
           {
             "id": "operator",
             "rules": [
-              "operator-routes",
-              "operator-watch-in",
+              "operator-subscribe-in",
+              "operator-routes-out",
               "operator-watch-out",
               "operator-get-in",
               "operator-get-out",
-              "operator-watch-alive-in",
-              "operator-watch-alive-out",
+              "operator-tokens-in",
+              "operator-tokens-out",
               "operator-limit-in"
             ],
             "subjects": [
@@ -1185,7 +1165,8 @@ data:
           {
             "id": "controller",
             "rules": [
-              "controller-routes",
+              "controller-subscribe-in",
+              "controller-routes-out",
               "controller-spat-in"
             ],
             "subjects": [
@@ -1195,11 +1176,11 @@ data:
           {
             "id": "simulator",
             "rules": [
-              "simulator-routes",
+              "simulator-subscribe-in",
+              "simulator-routes-out",
               "simulator-put-in",
               "simulator-vehicles-in",
-              "simulator-advice-in",
-              "simulator-advice-out",
+              "simulator-watch-out",
               "simulator-map-in",
               "simulator-map-out",
               "simulator-alive-in",
@@ -1214,7 +1195,8 @@ data:
           {
             "id": "vehicle",
             "rules": [
-              "vehicle-routes",
+              "vehicle-subscribe-in",
+              "vehicle-routes-out",
               "vehicle-map-in",
               "vehicle-map-out"
             ],
@@ -1230,7 +1212,6 @@ data:
               "vehicle-ego-samples-in",
               "vehicle-ego-tyre-in",
               "vehicle-ego-alive-in",
-              "vehicle-ego-advice-in",
               "vehicle-ego-advice-out"
             ],
             "subjects": [
@@ -1243,7 +1224,6 @@ data:
               "vehicle-contract-a-samples-in",
               "vehicle-contract-a-tyre-in",
               "vehicle-contract-a-alive-in",
-              "vehicle-contract-a-advice-in",
               "vehicle-contract-a-advice-out"
             ],
             "subjects": [
@@ -1256,7 +1236,6 @@ data:
               "vehicle-contract-b-samples-in",
               "vehicle-contract-b-tyre-in",
               "vehicle-contract-b-alive-in",
-              "vehicle-contract-b-advice-in",
               "vehicle-contract-b-advice-out"
             ],
             "subjects": [

@@ -29,9 +29,11 @@ Access control (zenohd 1.10 `access_control`): default deny; each rule allows me
 key expressions in one flow direction (ingress = from that client into the router, egress =
 from the router to it), and a message is allowed when an allowing rule's key expression
 includes the message's. Every key expression starts with `tla/*/`: one credential works on every
-site of the router. Every role may learn where subscribers and queryables are (egress
-declarations on `tla/**`), so a declared publisher or querier can route; nothing else is
-shared. Deletes are allowed to nobody.
+site of the router. Every role may declare subscribers anywhere under `tla/**` and learn where
+subscribers and queryables are (so a declared publisher or querier can route): what a role
+may read is decided where data leaves the router (egress put, reply and liveliness token),
+what it may write where data enters (ingress put, reply, token, query). Deletes are allowed to
+nobody.
 """
 
 import argparse
@@ -133,30 +135,39 @@ def _observer_rules(prefix: str) -> list[Rule]:
     """Read the map, vehicle samples, advisories, liveliness and stats (HMI, operators)."""
     watched = [MAP, "tla/*/vehicle/*/gps", "tla/*/vehicle/*/can", "tla/*/vehicle/*/advisory"]
     return [
-        _rule(f"{prefix}-watch-in", "ingress", ["declare_subscriber"], watched),
         _rule(f"{prefix}-watch-out", "egress", ["put"], watched),
         _rule(f"{prefix}-get-in", "ingress", ["query"], [MAP, STATS]),
         _rule(f"{prefix}-get-out", "egress", ["reply"], [MAP, STATS]),
+        _rule(f"{prefix}-tokens-in", "ingress", ["liveliness_query"], ["tla/*/alive/**"]),
+        _rule(f"{prefix}-tokens-out", "egress", ["liveliness_token"], ["tla/*/alive/**"]),
+    ]
+
+
+def _shared_rules(role: str) -> list[Rule]:
+    """What every role may do: declare subscribers and learn where subscribers and queryables
+    are. Reads are gated where data leaves the router (egress put, reply, liveliness token),
+    not at the declaration, so a service may subscribe as widely as it likes (the advisory
+    subscribes `vehicle/*/*`) and still receives only what its role may read."""
+    return [
         _rule(
-            f"{prefix}-watch-alive-in",
+            f"{role}-subscribe-in",
             "ingress",
-            ["declare_liveliness_subscriber", "liveliness_query"],
-            ["tla/*/alive/**"],
+            ["declare_subscriber", "declare_liveliness_subscriber"],
+            ["tla/**"],
         ),
-        _rule(f"{prefix}-watch-alive-out", "egress", ["liveliness_token"], ["tla/*/alive/**"]),
+        _rule(
+            f"{role}-routes-out", "egress", ["declare_subscriber", "declare_queryable"], ["tla/**"]
+        ),
     ]
 
 
 def role_rules(role: str) -> list[Rule]:
     """The rules every user of `role` gets (vehicles: the part shared by all vehicles)."""
-    routes = _rule(
-        f"{role}-routes", "egress", ["declare_subscriber", "declare_queryable"], ["tla/**"]
-    )
+    shared = _shared_rules(role)
     if role == "activemap":
         ingest = [SPAT, LIMIT, "tla/*/vehicle/*/tyre", "tla/*/vehicle/*/gps"]
         return [
-            routes,
-            _rule("activemap-ingest-in", "ingress", ["declare_subscriber"], ingest),
+            *shared,
             _rule("activemap-ingest-out", "egress", ["put"], ingest),
             _rule("activemap-map-in", "ingress", ["put", "declare_queryable", "reply"], [MAP]),
             _rule("activemap-map-out", "egress", ["query"], [MAP]),
@@ -164,76 +175,57 @@ def role_rules(role: str) -> list[Rule]:
         ]
     if role == "advisory":
         reads = [MAP, "tla/*/vehicle/*/gps", "tla/*/vehicle/*/can"]
+        tokens = ["tla/*/alive/vehicle/*", "tla/*/alive/activemap/*"]
         return [
-            routes,
-            _rule("advisory-read-in", "ingress", ["declare_subscriber"], reads),
+            *shared,
             _rule("advisory-read-out", "egress", ["put"], reads),
             _rule("advisory-map-in", "ingress", ["query"], [MAP]),
             _rule("advisory-map-out", "egress", ["reply"], [MAP]),
-            _rule(
-                "advisory-vehicles-in",
-                "ingress",
-                ["declare_liveliness_subscriber", "liveliness_query"],
-                ["tla/*/alive/vehicle/*"],
-            ),
-            _rule(
-                "advisory-vehicles-out", "egress", ["liveliness_token"], ["tla/*/alive/vehicle/*"]
-            ),
+            _rule("advisory-tokens-in", "ingress", ["liveliness_query"], tokens),
+            _rule("advisory-tokens-out", "egress", ["liveliness_token"], tokens),
             _rule("advisory-advice-in", "ingress", ["put"], ["tla/*/vehicle/*/advisory"]),
             *_service_rules(role),
         ]
     if role == "hmi":
-        return [routes, *_observer_rules("hmi"), *_service_rules(role)]
+        return [*shared, *_observer_rules("hmi"), *_service_rules(role)]
     if role == "operator":
         return [
-            routes,
+            *shared,
             *_observer_rules("operator"),
             _rule("operator-limit-in", "ingress", ["put"], [LIMIT]),
         ]
     if role == "controller":
-        return [routes, _rule("controller-spat-in", "ingress", ["put"], [SPAT])]
+        return [*shared, _rule("controller-spat-in", "ingress", ["put"], [SPAT])]
     if role == "simulator":
         samples = ["tla/*/vehicle/*/gps", "tla/*/vehicle/*/can", "tla/*/vehicle/*/tyre"]
         return [
-            routes,
+            *shared,
             _rule("simulator-put-in", "ingress", ["put"], [SPAT, *samples]),
             _rule(
                 "simulator-vehicles-in", "ingress", ["liveliness_token"], ["tla/*/alive/vehicle/*"]
             ),
-            _rule(
-                "simulator-advice-in",
-                "ingress",
-                ["declare_subscriber"],
-                ["tla/*/vehicle/*/advisory", MAP],
-            ),
-            _rule("simulator-advice-out", "egress", ["put"], ["tla/*/vehicle/*/advisory", MAP]),
+            _rule("simulator-watch-out", "egress", ["put"], ["tla/*/vehicle/*/advisory", MAP]),
             _rule("simulator-map-in", "ingress", ["query"], [MAP]),
             _rule("simulator-map-out", "egress", ["reply"], [MAP]),
             *_service_rules(role),
         ]
     if role == "vehicle":
         return [
-            routes,
-            _rule("vehicle-map-in", "ingress", ["query", "declare_subscriber"], [MAP]),
+            *shared,
+            _rule("vehicle-map-in", "ingress", ["query"], [MAP]),
             _rule("vehicle-map-out", "egress", ["reply", "put"], [MAP]),
         ]
     raise RenderError(f"unknown role {role!r}")
 
 
 def vehicle_rules(vehicle: str) -> list[Rule]:
-    """What only vehicle `vehicle` may do: its own samples, token and advisories."""
+    """What only vehicle `vehicle` may do: put its own samples and token, read its advice."""
     own = f"vehicle-{vehicle}"
     return [
         _rule(f"{own}-samples-in", "ingress", ["put"], _vehicle_keys(vehicle, ("gps", "can"))),
         _rule(f"{own}-tyre-in", "ingress", ["put"], _vehicle_keys(vehicle, ("tyre",))),
         _rule(
             f"{own}-alive-in", "ingress", ["liveliness_token"], [f"tla/*/alive/vehicle/{vehicle}"]
-        ),
-        _rule(
-            f"{own}-advice-in",
-            "ingress",
-            ["declare_subscriber"],
-            _vehicle_keys(vehicle, ("advisory",)),
         ),
         _rule(f"{own}-advice-out", "egress", ["put"], _vehicle_keys(vehicle, ("advisory",))),
     ]
