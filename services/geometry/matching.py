@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.geometry.road import RoadGeometry, enu_from_geodetic
+from services.geometry.road import RoadGeometry
 
 
 @dataclass(frozen=True)
@@ -42,23 +42,42 @@ def _wrap_deg(angle: float) -> float:
     return (angle + 180.0) % 360.0 - 180.0
 
 
+SCALAR_SEGMENTS_MAX = 16
+"""Polylines with at most this many segments are searched in plain floats (faster than numpy
+for a few segments, same arithmetic); longer ones with numpy."""
+
+
 def match_on_road(road: RoadGeometry, lat: float, lon: float) -> tuple[float, float, float]:
     """Abscissa s (m, unclamped beyond the ends), signed lateral offset (m, + left) and the
     road heading (deg) of the closest point of `road` to (lat, lon)."""
-    pe, pn = enu_from_geodetic(lat, lon, road.origin)
-    e0, n0 = road.east[:-1], road.north[:-1]
-    de, dn = np.diff(road.east), np.diff(road.north)
-    seg2 = de * de + dn * dn
-    f = ((pe - e0) * de + (pn - n0) * dn) / seg2
-    fc = np.clip(f, 0.0, 1.0)
-    dist2 = (e0 + fc * de - pe) ** 2 + (n0 + fc * dn - pn) ** 2
-    k = int(np.argmin(dist2))
-    seg_len = math.sqrt(float(seg2[k]))
+    pe, pn = road.frame.enu(lat, lon)
+    segments = road.segments
+    n = len(segments)
+    if n <= SCALAR_SEGMENTS_MAX:
+        k, best, f_k, fc_k = 0, math.inf, 0.0, 0.0
+        for j, (e0, n0, de, dn, seg2) in enumerate(segments):
+            f = ((pe - e0) * de + (pn - n0) * dn) / seg2
+            fc = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            dx, dy = e0 + fc * de - pe, n0 + fc * dn - pn
+            dist2 = dx * dx + dy * dy
+            if dist2 < best:
+                k, best, f_k, fc_k = j, dist2, f, fc
+        e0_k, n0_k, de_k, dn_k, seg2_k = segments[k]
+    else:
+        e_a, n_a = road.east[:-1], road.north[:-1]
+        de_a, dn_a = np.diff(road.east), np.diff(road.north)
+        f_all = ((pe - e_a) * de_a + (pn - n_a) * dn_a) / (de_a * de_a + dn_a * dn_a)
+        fc_all = np.clip(f_all, 0.0, 1.0)
+        dist2_all = (e_a + fc_all * de_a - pe) ** 2 + (n_a + fc_all * dn_a - pn) ** 2
+        k = int(np.argmin(dist2_all))
+        f_k, fc_k = float(f_all[k]), float(fc_all[k])
+        e0_k, n0_k, de_k, dn_k, seg2_k = segments[k]
+    seg_len = math.sqrt(seg2_k)
     # Beyond the ends, extrapolate along the first/last segment so overshoot is measurable.
-    fk = float(f[k]) if (k == 0 and f[k] < 0) or (k == len(de) - 1 and f[k] > 1) else float(fc[k])
+    fk = f_k if (k == 0 and f_k < 0) or (k == n - 1 and f_k > 1) else fc_k
     s = float(road.s_at_vertex[k]) + fk * seg_len * road.scale
-    cross = (float(de[k]) * (pn - float(n0[k])) - float(dn[k]) * (pe - float(e0[k]))) / seg_len
-    heading = math.degrees(math.atan2(float(de[k]), float(dn[k]))) % 360.0
+    cross = (de_k * (pn - n0_k) - dn_k * (pe - e0_k)) / seg_len
+    heading = math.degrees(math.atan2(de_k, dn_k)) % 360.0
     return s, cross, heading
 
 

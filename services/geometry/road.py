@@ -8,7 +8,7 @@ abscissas are scaled so that the polyline's end is at `length_m` (s = s_geom · 
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymap3d
@@ -21,6 +21,61 @@ def enu_from_geodetic(lat: float, lon: float, origin: LatLon) -> tuple[float, fl
     """East and north of (lat, lon) from `origin`, m."""
     e, n, _ = pymap3d.geodetic2enu(lat, lon, 0.0, origin.lat, origin.lon, 0.0)
     return float(e), float(n)
+
+
+_WGS84 = pymap3d.Ellipsoid.from_name("wgs84")
+_A2 = _WGS84.semimajor_axis**2
+_B_OVER_A_2 = (_WGS84.semiminor_axis / _WGS84.semimajor_axis) ** 2
+
+
+@dataclass(frozen=True)
+class EnuFrame:
+    """The ENU frame at `origin` (height 0), set up once for fast conversions of fixes.
+
+    `enu` is `enu_from_geodetic` with the origin's ECEF position and rotation precomputed and
+    scalar `math` instead of pymap3d's numpy calls: the same formulas in the same order
+    (geodetic -> ECEF on WGS84, difference, rotation), so the results agree to rounding
+    (well below a micrometre); about ten times faster per fix.
+    """
+
+    origin: LatLon
+    _x0: float = field(init=False, repr=False)
+    _y0: float = field(init=False, repr=False)
+    _z0: float = field(init=False, repr=False)
+    _sin_lat0: float = field(init=False, repr=False)
+    _cos_lat0: float = field(init=False, repr=False)
+    _sin_lon0: float = field(init=False, repr=False)
+    _cos_lon0: float = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        lat0, lon0 = math.radians(self.origin.lat), math.radians(self.origin.lon)
+        x0, y0, z0 = _ecef(lat0, lon0)
+        for name, value in (
+            ("_x0", x0),
+            ("_y0", y0),
+            ("_z0", z0),
+            ("_sin_lat0", math.sin(lat0)),
+            ("_cos_lat0", math.cos(lat0)),
+            ("_sin_lon0", math.sin(lon0)),
+            ("_cos_lon0", math.cos(lon0)),
+        ):
+            object.__setattr__(self, name, value)
+
+    def enu(self, lat: float, lon: float) -> tuple[float, float]:
+        """East and north of (lat, lon) (deg, height 0) from the origin, m."""
+        x, y, z = _ecef(math.radians(lat), math.radians(lon))
+        u, v, w = x - self._x0, y - self._y0, z - self._z0
+        t = self._cos_lon0 * u + self._sin_lon0 * v
+        east = -self._sin_lon0 * u + self._cos_lon0 * v
+        north = -self._sin_lat0 * t + self._cos_lat0 * w
+        return east, north
+
+
+def _ecef(lat: float, lon: float) -> tuple[float, float, float]:
+    """ECEF of a point at height 0 (radians in), m: pymap3d.geodetic2ecef's formulas."""
+    cos_lat, sin_lat = math.cos(lat), math.sin(lat)
+    n = _A2 / math.hypot(_WGS84.semimajor_axis * cos_lat, _WGS84.semiminor_axis * sin_lat)
+    return n * cos_lat * math.cos(lon), n * cos_lat * math.sin(lon), n * _B_OVER_A_2 * sin_lat
 
 
 def geodetic_from_enu(east: float, north: float, origin: LatLon) -> tuple[float, float]:
@@ -52,6 +107,21 @@ class RoadGeometry:
     north: np.ndarray
     s_at_vertex: np.ndarray
     scale: float
+    frame: EnuFrame = field(init=False, repr=False, compare=False)
+    """the ENU frame at `origin`, for fast map matching"""
+    segments: tuple[tuple[float, float, float, float, float], ...] = field(
+        init=False, repr=False, compare=False
+    )
+    """per segment (east0, north0, d_east, d_north, length^2) as floats, m and m^2"""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "frame", EnuFrame(self.origin))
+        de, dn = np.diff(self.east), np.diff(self.north)
+        segments = tuple(
+            (float(e0), float(n0), float(a), float(b), float(a * a + b * b))
+            for e0, n0, a, b in zip(self.east[:-1], self.north[:-1], de, dn, strict=True)
+        )
+        object.__setattr__(self, "segments", segments)
 
     @classmethod
     def from_road(cls, road: Road) -> "RoadGeometry":
