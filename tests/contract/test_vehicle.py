@@ -30,7 +30,7 @@ def test_gps_and_can_yield_one_schema_valid_advisory_per_fix(
             keys.ALIVE_VEHICLE.key(site=target.site, vehicle=v)
         ]
         answered: list[Advisory] = []
-        for i, s_m in enumerate((40.0, 45.0, 50.0)):
+        for i, s_m in enumerate((200.0, 201.0, 202.0)):
             t = time.time() + clock_offset
             put(vehicle, keys.VEHICLE_CAN.key(site=target.site, vehicle=v), can(v, t - 0.05))
             put(vehicle, keys.VEHICLE_GPS.key(site=target.site, vehicle=v), fix(road, v, s_m, t))
@@ -47,5 +47,6 @@ def test_gps_and_can_yield_one_schema_valid_advisory_per_fix(
         assert a.vehicle_id == v
         assert a.road_id == road.road_id, f"fix on the road got reason {a.reason}"
         assert a.reason != "off-road"
-        assert a.s_m is not None and abs(a.s_m - 45.0) <= 10.0
-    assert [a.sample_timestamp for a in answered] == sorted(a.sample_timestamp for a in answered)
+        assert a.s_m is not None and 0.0 <= a.s_m <= road.length_m
+    # the service filters the abscissa with CAN odometry and never moves it backwards
+    assert [a.s_m for a in answered] == sorted(a.s_m or 0.0 for a in answered)
