@@ -270,7 +270,7 @@ def run_via_zenoh(
             mode = driver.name
             if services is not None and services.mode != mode:
                 services.start(mode)
-                bus.high_water = None
+                bus.reset()
             epoch = epoch_for(bus.high_water, vehicle, cycle)
             feed = SpatFeed(
                 controllers_from_scenario(scenario, config.spat_refresh_s),

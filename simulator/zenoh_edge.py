@@ -2,8 +2,11 @@
 
 `LockstepBus` is the simulator's side of one site's key space: it publishes SPaT on
 `tla/{site}/ingest/spat/{signal}` and waits until the active map has answered each update on
-`tla/{site}/map/signal/{signal}` (a `SignalState` with that timestamp), publishes vehicle
-samples on `tla/{site}/vehicle/{id}/can|gps|tyre`, and collects the `Advisory`s of
+`tla/{site}/map/signal/{signal}` (a `SignalState` with that timestamp) and every advisory
+instance has taken in as many `SignalState`s as the simulator received (their counters,
+`tla/{site}/stats/advisory/*`: the advisory applies map updates on its own thread, so the
+active map's answer alone does not mean the advisory has it), publishes vehicle samples on
+`tla/{site}/vehicle/{id}/can|gps|tyre`, and collects the `Advisory`s of
 `tla/{site}/vehicle/*/advisory` by (vehicle, `sample_timestamp`).
 
 `ZenohEdge` is a `simulator.edge.VehicleEdge`. At each control step it is handed the messages
@@ -37,12 +40,13 @@ import zenoh
 from services.common.counters import Counters
 from services.common.rejects import MessageError
 from services.common.zenoh_io import Declared, decode_sample, put_model
-from services.contract import keys
+from services.contract import DecodeError, decode, keys
 from services.contract.models import (
     Advisory,
     CanSample,
     GpsSample,
     Reason,
+    ServiceStats,
     SignalState,
     SpatUpdate,
     TyreSample,
@@ -55,8 +59,11 @@ from simulator.spat_feed import SpatFeed
 SERVICE = "simulator"
 DEFAULT_DEADLINE_S = 2.0
 """Wall time a step waits for its advisories, s."""
-SPAT_ANSWER_TIMEOUT_S = 5.0
+SPAT_ANSWER_TIMEOUT_S = 10.0
 """Wall time the first SPaT of a run waits for the active map's answer, s."""
+STATS_TIMEOUT_S = 1.0
+"""Wall time a get of the advisories' counters waits, s."""
+BASELINE_TRIES = 20
 
 log = logging.getLogger("tla.simulator")
 
@@ -114,11 +121,14 @@ class _Echo:
         self.cond = threading.Condition()
         self.latest: dict[str, float] = {}
         self.stale: dict[str, bool] = {}
+        self.count = 0
+        """`SignalState` messages received (every one the active map published)"""
 
     def put(self, state: SignalState) -> None:
-        if state.timestamp is None:
-            return
         with self.cond:
+            self.count += 1
+            if state.timestamp is None:
+                return
             if state.timestamp >= self.latest.get(state.signal_id, -math.inf):
                 self.latest[state.signal_id] = state.timestamp
                 self.stale[state.signal_id] = state.stale
@@ -148,6 +158,7 @@ class LockstepBus:
         self._inbox = _Inbox()
         self._echo = _Echo()
         self._keys: dict[tuple[str, type], str] = {}
+        self._baseline: tuple[int, dict[str, int]] | None = None
         self._declared = Declared()
         self._declared.add(
             session.declare_subscriber(keys.VEHICLE_ADVISORY.wildcard(site=site), self._on_advisory)
@@ -170,20 +181,78 @@ class LockstepBus:
             state = decode_sample(sample, keys.MAP_SIGNAL, SignalState)
         except MessageError as exc:
             self.counters.reject(keys.MAP_SIGNAL.name, exc.reason, str(exc))
+            with self._echo.cond:
+                self._echo.count += 1  # the advisory counts it too (as rejected)
             return
         self._echo.put(state)
+
+    def advisory_map_counts(self) -> dict[str, int]:
+        """Per advisory instance of the site, the `SignalState` messages it took in
+        (accepted or rejected, from its `ServiceStats`)."""
+        out: dict[str, int] = {}
+        selector = keys.STATS.wildcard(site=self.site, service="advisory")
+        for reply in self.session.get(selector, timeout=STATS_TIMEOUT_S):
+            if reply.ok is None:
+                continue
+            try:
+                stats = decode(ServiceStats, reply.ok.payload.to_bytes(), str(reply.ok.encoding))
+            except DecodeError:
+                continue
+            name = keys.MAP_SIGNAL.name
+            taken = stats.accepted.get(name, 0) + sum(stats.rejected.get(name, {}).values())
+            out[stats.instance] = taken
+        return out
+
+    def reset(self) -> None:
+        """The services were restarted: forget the site's time and the advisories' counts."""
+        self.high_water = None
+        self._baseline = None
+
+    def _take_baseline(self) -> tuple[int, dict[str, int]]:
+        """(SignalStates received, advisories' counts) at a quiet moment (none arriving while
+        the counts were read; after `BASELINE_TRIES` busy ones, the last reading)."""
+        for _ in range(BASELINE_TRIES):
+            before = self._echo.count
+            counts = self.advisory_map_counts()
+            if self._echo.count == before:
+                break
+        return before, counts
+
+    def _advisories_caught_up(self, timeout_s: float) -> bool:
+        if self._baseline is None:
+            return True
+        seen0, counts0 = self._baseline
+        if not counts0:
+            return True
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._echo.cond:
+                grown = self._echo.count - seen0
+            counts = self.advisory_map_counts()
+            if all(counts.get(i, -1) >= c + grown for i, c in counts0.items()):
+                return True
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.0005)
 
     def _seen(self, t: float) -> None:
         if self.high_water is None or t > self.high_water:
             self.high_water = t
 
-    def publish_spat(self, updates: Sequence[SpatUpdate], timeout_s: float) -> bool:
-        """Publish `updates` and wait until the active map answered each; False on timeout."""
+    def publish_spat(self, updates: Sequence[SpatUpdate], timeout_s: float) -> str | None:
+        """Publish `updates`, wait until the active map answered each and the advisories took
+        its answers in (see the module docstring); None, or on timeout who did not answer."""
+        if self._baseline is None:
+            self._baseline = self._take_baseline()
         for update in updates:
             key = keys.SPAT_INGEST.key(site=self.site, signal=update.signal_id)
             put_model(self.session, key, update)
             self._seen(update.timestamp)
-        return self._echo.wait({u.signal_id: u.timestamp for u in updates}, timeout_s)
+        if not self._echo.wait({u.signal_id: u.timestamp for u in updates}, timeout_s):
+            return "the active map"
+        if not self._advisories_caught_up(timeout_s):
+            return "an advisory"
+        return None
 
     def stale(self, signal_ids: Collection[str]) -> list[str]:
         """Those of `signal_ids` whose newest answered state the active map calls stale."""
@@ -275,11 +344,17 @@ class ZenohEdge:
         self.zenoh = ZenohEdgeStats()
         self._started = time.perf_counter()
         first = feed.updates(start_s)
-        if not bus.publish_spat(first, SPAT_ANSWER_TIMEOUT_S):
+        silent = bus.publish_spat(first, SPAT_ANSWER_TIMEOUT_S)
+        if silent == "the active map":
             raise LockstepError(
                 f"the active map of site {bus.site!r} did not answer the SPaT of "
                 f"{', '.join(u.signal_id for u in first)} within {SPAT_ANSWER_TIMEOUT_S:g} s "
                 "(is it running with this scenario's map, and not fed by another simulator?)"
+            )
+        if silent is not None:
+            raise LockstepError(
+                f"an advisory of site {bus.site!r} did not take in the signal states within "
+                f"{SPAT_ANSWER_TIMEOUT_S:g} s (counters of {keys.STATS.wildcard(site=bus.site)})"
             )
         stale = bus.stale([u.signal_id for u in first])
         if stale:
@@ -306,7 +381,7 @@ class ZenohEdge:
         updates = self.feed.updates(spat_t)
         if updates:
             z.spat_updates += len(updates)
-            if not self.bus.publish_spat(updates, self.deadline_s):
+            if self.bus.publish_spat(updates, self.deadline_s) is not None:
                 z.spat_unanswered += 1
         if not arrivals:
             return []
