@@ -51,7 +51,11 @@ def parse_shard(ctx: click.Context, param: click.Parameter, value: str) -> Shard
     help="Serve only vehicles with crc32(id) mod N == k.",
 )
 @click.option(
-    "--workers", type=click.IntRange(min=1), default=1, show_default=True, help="Worker threads."
+    "--workers",
+    type=click.IntRange(min=0),
+    default=1,
+    show_default=True,
+    help="Worker threads (0: decide on the intake thread, no hand-off).",
 )
 @click.option(
     "--spat-timeout",

@@ -2,10 +2,11 @@
 
 Subscribes (site `{site}`):
   `tla/{site}/map/road/*`, `.../map/signal/*`, `.../map/friction/*` into a `SiteMap`, with a
-  `get` on `tla/{site}/map/**` at start and again whenever an active map's liveliness token
-  `tla/{site}/alive/activemap/*` appears, so it works whichever of it and the active map starts
-  first (the active map publishes its road once at start, and a session that has just opened
-  may publish before it has learnt of our subscribers: that put can be lost, the get cannot);
+  `get` on `tla/{site}/map/**` at start, whenever an active map's liveliness token
+  `tla/{site}/alive/activemap/*` appears (or is first seen), and every second while no road is
+  known, so it works whichever of it and the active map starts first (the active map publishes
+  its road once at start, and a session that has just opened may publish before it has learnt
+  of our subscribers, or query before it knows the queryables: that put or get finds nothing);
   `tla/{site}/vehicle/*/gps` and `.../can`; the vehicles' liveliness tokens
   `tla/{site}/alive/vehicle/*`.
 Publishes:
@@ -117,8 +118,8 @@ class AdvisoryService:
         spat_timeout_s: float | None = None,
         vehicle_timeout_s: float = DEFAULT_VEHICLE_TIMEOUT_S,
     ) -> None:
-        if workers < 1:
-            raise ValueError("workers must be >= 1")
+        if workers < 0:
+            raise ValueError("workers must be >= 0")
         self.session = session
         self.site = site
         self.instance = instance
@@ -237,24 +238,38 @@ class AdvisoryService:
 
     def _intake(self, channel: "zenoh.handlers.Handler[zenoh.Sample]") -> None:
         """The intake thread: wait for a sample, then file it and every one already waiting,
-        in order; returns when the subscriber is undeclared (the channel closes)."""
-        on_gps, on_can = self._on_gps, self._on_can
-        while True:
-            try:
-                sample: zenoh.Sample | None = channel.recv()
-            except zenoh.ZError:
-                return
-            while sample is not None:
-                key = str(sample.key_expr)
-                try:
-                    if key.endswith("/gps"):
-                        on_gps(sample)
-                    elif key.endswith("/can"):
-                        on_can(sample)
-                except Exception as exc:  # a bug must not stop the intake
-                    log.exception("filing a sample on %s failed", key)
-                    self.counters.reject("vehicle", "internal-error", f"{key}: {exc}")
-                sample = channel.try_recv()
+        in order; with no worker threads (`workers=0`), serve one ready vehicle whenever
+        nothing is waiting. Returns when the subscriber is undeclared (the channel closes)."""
+        inline = self.workers == 0
+        try:
+            while True:
+                sample: zenoh.Sample | None = channel.try_recv() if inline else None
+                if sample is None:
+                    if inline:
+                        try:
+                            vehicle = self._queue.get_nowait()
+                        except queue.Empty:
+                            vehicle = None
+                        if vehicle is not None:
+                            self._serve_vehicle(vehicle)
+                            continue
+                    sample = channel.recv()
+                while sample is not None:
+                    self._file(sample)
+                    sample = channel.try_recv()
+        except zenoh.ZError:  # the channel is closed: the service is stopping
+            return
+
+    def _file(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        try:
+            if key.endswith("/gps"):
+                self._on_gps(sample)
+            elif key.endswith("/can"):
+                self._on_can(sample)
+        except Exception as exc:  # a bug must not stop the intake
+            log.exception("filing a sample on %s failed", key)
+            self.counters.reject("vehicle", "internal-error", f"{key}: {exc}")
 
     def _on_liveliness(self, sample: zenoh.Sample) -> None:
         if sample.kind != zenoh.SampleKind.DELETE:
@@ -287,25 +302,29 @@ class AdvisoryService:
             vehicle = self._queue.get()
             if vehicle is None:
                 return
+            self._serve_vehicle(vehicle)
+
+    def _serve_vehicle(self, vehicle: str) -> None:
+        """Serve the newest fix in `vehicle`'s mailbox, if any (one thread per vehicle)."""
+        with self._lock:
+            actor = self._actors.get(vehicle)
+            if actor is None:
+                return
+            actor.queued = False
+            fix, actor.mailbox = actor.mailbox, None
+            if fix is None:
+                return
+            actor.busy = True
+        try:
+            self._serve(actor, fix)
+        finally:
             with self._lock:
-                actor = self._actors.get(vehicle)
-                if actor is None:
-                    continue
-                actor.queued = False
-                fix, actor.mailbox = actor.mailbox, None
-                if fix is None:
-                    continue
-                actor.busy = True
-            try:
-                self._serve(actor, fix)
-            finally:
-                with self._lock:
-                    actor.busy = False
-                    again = actor.mailbox is not None and not actor.queued
-                    if again:
-                        actor.queued = True
+                actor.busy = False
+                again = actor.mailbox is not None and not actor.queued
                 if again:
-                    self._queue.put(vehicle)
+                    actor.queued = True
+            if again:
+                self._queue.put(vehicle)
 
     def _serve(self, actor: _Actor, fix: GpsSample) -> None:
         try:
@@ -353,6 +372,7 @@ class AdvisoryService:
             session.liveliness().declare_subscriber(
                 keys.ALIVE_SERVICE.wildcard(site=site, service=ACTIVEMAP_SERVICE),
                 self._on_map_alive,
+                history=True,
             )
         )
         self._fetch_map()
@@ -399,6 +419,8 @@ class AdvisoryService:
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(stop.wait(), sweep_every)
                 self._sweep()
+                if not self.site_map.ready and not stop.is_set():
+                    await asyncio.to_thread(self._refetch)
         finally:
             self._declared.close()  # closes the intake's channel: it returns
             for _ in range(self.workers):

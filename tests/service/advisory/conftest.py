@@ -65,6 +65,8 @@ def start_advisory(client: Client) -> Iterator[Callable[..., RunningAdvisory]]:
         wait_until(lambda: client.alive("advisory", instance))
         for pattern in (keys.VEHICLE_GPS, keys.VEHICLE_CAN):
             client.wait_matching(pattern.key(site=SITE, vehicle="probe"))
+        if client.serves_map:
+            wait_until(lambda: service.site_map.ready)
         return handle
 
     yield start

@@ -125,6 +125,11 @@ class Client:
             )
         )
 
+    @property
+    def serves_map(self) -> bool:
+        """Whether this client answers gets on the map (`serve_map`)."""
+        return bool(self._held)
+
     def update_map(self, *messages: Road | SignalState, publish: bool = True) -> None:
         for m in messages:
             if isinstance(m, Road):

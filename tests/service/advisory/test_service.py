@@ -76,10 +76,11 @@ def active_map(client: Client, paper_scenario: Scenario) -> Iterator[Callable[[]
         store.close()
 
 
+@pytest.mark.parametrize("workers", [0, 2], ids=["inline", "2-workers"])
 def test_one_advisory_per_gps_sample(
-    mapped: Client, paper: PaperRoad, start_advisory: StartAdvisory
+    mapped: Client, paper: PaperRoad, start_advisory: StartAdvisory, workers: int
 ) -> None:
-    running = start_advisory(workers=2)
+    running = start_advisory(workers=workers)
     fixes = [paper.fix("car1", 50.0 + 1.1 * k, T0 + 0.1 * k) for k in range(10)]
     for fix in fixes:
         mapped.can(CanSample(vehicle_id="car1", timestamp=fix.timestamp, speed_mps=11.0))
@@ -235,12 +236,13 @@ def test_a_shard_serves_only_its_vehicles(
     assert mapped.stats("test").accepted["vehicle-gps"] == len(mine)
 
 
+@pytest.mark.parametrize("workers", [0, 1], ids=["inline", "1-worker"])
 def test_a_burst_keeps_only_the_newest_unserved_fix(
-    mapped: Client, paper: PaperRoad, start_advisory: StartAdvisory
+    mapped: Client, paper: PaperRoad, start_advisory: StartAdvisory, workers: int
 ) -> None:
     """Fixes arriving faster than they are served replace each other (counted `superseded`):
     every fix is either answered or superseded, answers come in order, the newest is answered."""
-    start_advisory(workers=1)
+    start_advisory(workers=workers)
     n = 200
     fixes = [paper.fix("car1", 50.0 + 0.05 * k, T0 + 0.001 * k) for k in range(n)]
     for fix in fixes:
@@ -337,8 +339,8 @@ def test_nmpc_mode_answers_with_a_profile(
 def test_workers_must_be_positive(mapped: Client) -> None:
     from services.advisory.service import AdvisoryService  # noqa: PLC0415
 
-    with pytest.raises(ValueError, match="workers must be >= 1"):
-        AdvisoryService(mapped.session, site=SITE, instance="x", workers=0)
+    with pytest.raises(ValueError, match="workers must be >= 0"):
+        AdvisoryService(mapped.session, site=SITE, instance="x", workers=-1)
 
 
 def test_no_fix_is_decided_with_a_can_sample_older_than_the_one_sent_before_it(
