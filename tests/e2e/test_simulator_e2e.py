@@ -157,5 +157,7 @@ def test_tla_simulate_publishes_is_answered_and_stops_on_sigint(services: Servic
         _, key, doc = outside.advisories.get_nowait()
         if key == f"tla/{SITE}/vehicle/ego/advisory":
             answered.append(doc["sample_timestamp"])
-    assert len(answered) > 0.9 * len(fixes) and set(answered) <= set(fixes)
+    # At x40 a fix comes every 2.5 ms of wall time: the advisory's one-slot mailbox answers the
+    # newest and drops the ones a newer fix superseded (counted by the service), by design.
+    assert len(answered) > 0.5 * len(fixes) and set(answered) <= set(fixes)
     assert any("simulator stopped" in line for line in sim.lines)
