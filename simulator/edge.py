@@ -1,7 +1,8 @@
 """The edge side of an in-process run: what the advisory service does with a vehicle's samples.
 
 For each vehicle the edge keeps the latest CAN and tyre samples that reached it; each GPS fix
-that reaches it is localized (map matching: fix -> abscissa s, paper "Localization" block) and
+that reaches it is localized (map matching: fix -> abscissa s, paper "Localization" block, then
+the advisory service's own filter `services.advisory.localization.LocalizationFilter`) and
 handed with the latest CAN speed/acceleration to the driver's edge half (`Driver.advise`), whose
 wall time is measured. A fix off the road gives no advice (counted). "Now" is the sample's time.
 
@@ -15,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
+from services.advisory.localization import LocalizationFilter
 from services.contract.models import CanSample, GpsSample, TyreSample
 from services.geometry.matching import MapMatcher
 from services.geometry.road import RoadGeometry
@@ -58,6 +60,7 @@ class Edge:
         self.matcher = MapMatcher([geometry])
         self.can: CanSample | None = None
         self.tyre: TyreSample | None = None
+        self.localization = LocalizationFilter()
         self.stats = EdgeStats()
 
     def receive(self, message: VehicleMessage) -> Advice | None:
@@ -72,6 +75,7 @@ class Edge:
         match = self.matcher.match(message.lat, message.lon, message.heading_deg, message.speed_mps)
         if match is None:
             self.stats.off_road += 1
+            self.localization.reset()
             return None
         can = self.can
         v = can.speed_mps if can is not None else (message.speed_mps or 0.0)
@@ -79,7 +83,7 @@ class Edge:
         sample = EdgeSample(
             vehicle_id=message.vehicle_id,
             t_s=message.timestamp,
-            s_m=match.s_m,
+            s_m=self.localization.update(match.road_id, match.s_m, message.timestamp, v),
             v_mps=v,
             a_mps2=a,
             mu=self.tyre.mu if self.tyre is not None else None,

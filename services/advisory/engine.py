@@ -4,7 +4,7 @@
 Per GPS sample:
 1. Localization: the fix is map-matched (`SiteMap.matcher`); off every road -> warning none,
    reason `off-road`; on a road, s is filtered with the CAN speed as odometry
-   (`localization.LocalizationFilter`: held at standstill, never reversing).
+   (`localization.LocalizationFilter`: odometry only when slow, never reversing).
 2. The speed is the newest CAN `speed_mps` if it is at most `can_max_age_s` older than the fix,
    else the fix's own `speed_mps`, else the last known speed, else 0 (choice: the advice must
    not wait for CAN; the paper takes v from the CAN bus).

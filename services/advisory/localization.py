@@ -7,9 +7,13 @@ So each vehicle's s is filtered, with the CAN speed as odometry:
 
     s_pred = s_prev + ½ (v_prev + v) · Δt                      (dead reckoning)
     s      = s_pred + k · (s_gps − s_pred)                      (k = `gain`, 0 < k <= 1)
-    s      = s_prev            if v < `standstill_mps`          (a standing vehicle does not move)
+    s      = s_pred            if v < `slow_mps`                (slow: odometry only)
     s      = max(s, s_prev)                                     (vehicles do not reverse)
 
+At low speed the fix is not used at all: its noise is then far larger than the distance
+travelled, while the CAN speed still says exactly how far a creeping vehicle moved (holding s
+instead made it lag a creeping vehicle by ~0.3 m, enough to brake at the friction limit 0.7 m
+before a line); a standing vehicle (v = 0) does not move.
 The filter resets to the fix itself on the first fix, on a change of road, when time goes
 backwards, and after a gap longer than `max_gap_s`. With exact fixes and speeds (no noise) it
 returns the fix's s, so the in-process and Zenoh runs of a noiseless scenario agree.
@@ -24,16 +28,16 @@ class LocalizationParams:
 
     gain: float = 0.2
     """weight of a new fix against dead reckoning (1: no filtering)"""
-    standstill_mps: float = 0.3
-    """below this CAN speed the position is held, m/s"""
+    slow_mps: float = 2.0
+    """below this CAN speed s follows the odometry only (fixes ignored), m/s"""
     max_gap_s: float = 2.0
     """a longer silence resets the filter to the next fix, s"""
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gain <= 1.0:
             raise ValueError(f"gain must be in (0, 1], got {self.gain}")
-        if self.standstill_mps < 0.0 or self.max_gap_s <= 0.0:
-            raise ValueError("standstill_mps must be >= 0 and max_gap_s > 0")
+        if self.slow_mps < 0.0 or self.max_gap_s <= 0.0:
+            raise ValueError("slow_mps must be >= 0 and max_gap_s > 0")
 
 
 class LocalizationFilter:
@@ -57,10 +61,9 @@ class LocalizationFilter:
         dt = t_s - self.t_s
         if self.road_id != road_id or dt < 0.0 or dt > p.max_gap_s:
             s = s_gps_m
-        elif v_mps < p.standstill_mps:
-            s = self.s_m
         else:
             s_pred = self.s_m + 0.5 * (self.v_mps + v_mps) * dt
-            s = max(s_pred + p.gain * (s_gps_m - s_pred), self.s_m)
+            s = s_pred if v_mps < p.slow_mps else s_pred + p.gain * (s_gps_m - s_pred)
+            s = max(s, self.s_m)
         self.road_id, self.s_m, self.t_s, self.v_mps = road_id, s, t_s, v_mps
         return s

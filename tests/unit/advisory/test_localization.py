@@ -1,5 +1,5 @@
-"""The localization filter: exact fixes pass through, noise is damped, standstill holds,
-no reversing, resets on road change and gaps."""
+"""The localization filter: exact fixes pass through, noise is damped, a slow or standing
+vehicle follows its odometry, no reversing, resets on road change and gaps."""
 
 import numpy as np
 import pytest
@@ -56,6 +56,20 @@ def test_resets_on_road_change_gap_and_time_going_back() -> None:
     assert f.update("b", 5.0, 0.1, 10.0) == 5.0
     assert f.update("b", 400.0, 10.0, 10.0) == 400.0
     assert f.update("b", 20.0, 1.0, 10.0) == 20.0
+
+
+def test_a_creeping_vehicle_is_tracked_by_odometry() -> None:
+    """Creeping at 0.2-1 m/s towards a line with σ = 3 m GPS noise: s follows the CAN odometry."""
+    rng = np.random.default_rng(3)
+    f = LocalizationFilter()
+    s_true, v = 280.0, 1.0
+    f.update("r", s_true, 0.0, v)
+    for k in range(1, 100):
+        v_new = max(0.2, v - 0.01)
+        s_true += 0.5 * (v + v_new) * 0.1
+        v = v_new
+        s = f.update("r", s_true + rng.normal(0, 3.0), 0.1 * k, v)
+        assert s == pytest.approx(s_true, abs=1e-9)
 
 
 def test_bad_params_are_refused() -> None:
