@@ -17,8 +17,10 @@ from hmi.testing import HmiSite, LiveHmi, LiveVehicle, SimClock
 from services.contract.scenario import Scenario
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def browser() -> Iterator[Browser]:
+    """Chromium for one test module. Not session-wide: Playwright's sync API keeps an asyncio
+    loop running in the main thread while it is open, and later tests' `asyncio.run` fail."""
     path = chromium_path()
     if path is None:
         pytest.skip(
