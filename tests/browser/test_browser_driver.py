@@ -40,6 +40,12 @@ def test_no_advice_shows_its_reason(page: Page, hmi_site: HmiSite, vehicle: Live
     expect(warning).to_contain_text("NO ADVICE")
     expect(warning).to_contain_text("Signal timing is out of date")
     expect(page.locator("#advised")).to_have_text("—")
+    # The green a light is aimed at is advice too: not shown without advice.
+    expect(page.locator("tla-lights .light").first).to_be_visible(timeout=T)
+    aims = page.locator("tla-lights .light-target").all_text_contents()
+    assert aims and not any(a.startswith("aim:") for a in aims), aims
+    vehicle.reason = "ok"
+    expect(page.locator("tla-lights .light-target").first).to_contain_text("aim:", timeout=T)
 
 
 def test_countdowns_decrease_on_the_site_clock(
@@ -135,3 +141,40 @@ def test_layout_fits_tablet_and_phone(
             assert rb is not None and rb["x"] + rb["width"] <= width
     finally:
         context.close()
+
+
+SITE_CLOCK_CASES = """
+async () => {
+  const { SiteClock } = await import("/static/js/clock.js");
+  const run = (rate, n, t0 = 100, l0 = 1000) => {
+    const c = new SiteClock();
+    for (let k = 0; k <= n; k++) c.update(t0 + rate * 0.2 * k, l0 + 0.2 * k);
+    return c;
+  };
+  const fast = run(4, 15);  // a demo at --speed 4, a snapshot every 0.2 s
+  const real = run(1.02, 15);  // a real site with some jitter
+  const early = run(4, 5);  // less than the rate window seen yet
+  const back = run(4, 15);
+  back.update(3, 1003.2);  // a new run of the simulation
+  const hold = run(4, 15);
+  const shown = hold.now(1003.15);
+  hold.update(shown - 0.3, 1003.16);  // a snapshot a little behind the extrapolation
+  return {
+    fastRate: fast.rate, fastNow: fast.now(1003.1), realRate: real.rate,
+    earlyRate: early.rate, backRate: back.rate, backNow: back.now(1003.3),
+    held: hold.now(1003.17) - shown,
+  };
+}
+"""
+
+
+def test_site_clock_follows_a_fast_simulation(page: Page, hmi_site: HmiSite) -> None:
+    """Between snapshots the page's site clock runs at the measured rate of site time."""
+    page.goto(f"{hmi_site.base_url}/vehicle/nobody")
+    r = page.evaluate(SITE_CLOCK_CASES)
+    assert r["fastRate"] == pytest.approx(4.0)
+    assert r["fastNow"] == pytest.approx(100 + 0.8 * 15 + 4 * 0.1)
+    assert r["realRate"] == 1.0
+    assert r["earlyRate"] == 1.0
+    assert r["backRate"] == 1.0 and r["backNow"] == pytest.approx(3.1)
+    assert 0.0 <= r["held"] < 0.01
