@@ -23,7 +23,10 @@ Choices (the issue is silent):
 - a vehicle silent for `forget_after_s` and without liveliness token is forgotten; beyond
   `max_vehicles` the longest-silent one is dropped;
 - lights ahead: stop lines at or ahead of the vehicle on its road, nearest first, at most
-  `MAX_LIGHTS_AHEAD`, including the road's stop lines with no `SignalState` yet (unknown).
+  `MAX_LIGHTS_AHEAD`, including the road's stop lines with no `SignalState` yet (unknown);
+- a service's drops for a reason in `SHED_REASONS` (load shedding by design, e.g. the
+  advisory's `superseded` fixes) are counted in `superseded_total`, not in `rejected_total`:
+  they are no sign of bad input, and an operator must not read them as errors.
 """
 
 from dataclasses import dataclass, field
@@ -121,6 +124,11 @@ class _Service:
     stats_at: float | None = None
 
 
+SHED_REASONS = frozenset({"superseded"})
+"""Drop reasons that are load shedding, not rejection: a message replaced by a newer one of
+the same sender before it was served (the advisory's one-slot mailbox per vehicle)."""
+
+
 def _age(now: float, at: float | None) -> float | None:
     return None if at is None else max(0.0, now - at)
 
@@ -136,7 +144,12 @@ def _service_view(
         alive=rec.alive,
         stats_age_s=_age(now, rec.stats_at) if stats is None else 0.0,
         accepted_total=0 if st is None else sum(st.accepted.values()),
-        rejected_total=sum(sum(r.values()) for r in rejected.values()),
+        rejected_total=sum(
+            n for r in rejected.values() for why, n in r.items() if why not in SHED_REASONS
+        ),
+        superseded_total=sum(
+            n for r in rejected.values() for why, n in r.items() if why in SHED_REASONS
+        ),
         rejected=rejected,
     )
 
@@ -483,6 +496,7 @@ class SiteState:
             services=services,
             hmi=hmi,
             rejected_total=hmi.rejected_total + sum(s.rejected_total for s in services),
+            superseded_total=hmi.superseded_total + sum(s.superseded_total for s in services),
             vehicles_alive=sorted(v for v, rec in self._vehicles.items() if rec.alive),
         )
 

@@ -111,8 +111,14 @@ class ServiceView(View):
     alive: bool | None
     stats_age_s: float | None
     accepted_total: int
-    rejected_total: int
-    rejected: dict[str, dict[str, int]]
+    rejected_total: int = Field(description="dropped as bad input (every reason but superseded)")
+    superseded_total: int = Field(
+        description="dropped because a newer message of the same sender replaced it (load "
+        "shedding, not an error)"
+    )
+    rejected: dict[str, dict[str, int]] = Field(
+        description="every drop per key pattern and reason, superseded included"
+    )
 
 
 class HealthView(View):
@@ -125,6 +131,7 @@ class HealthView(View):
     services: list[ServiceView]
     hmi: ServiceView = Field(description="the HMI's own counters")
     rejected_total: int = Field(description="rejected by every service, this HMI included")
+    superseded_total: int = Field(description="superseded in every service, this HMI included")
     vehicles_alive: list[str]
 
 

@@ -152,6 +152,27 @@ def test_alive_tokens_and_stats(state: SiteState) -> None:
     assert state.health_view(NOW).vehicles_alive == []
 
 
+def test_superseded_fixes_are_not_counted_as_rejected() -> None:
+    """The advisory's superseded fixes (load shedding) are counted apart from bad input."""
+    state = SiteState("demo", instance="me")
+    state.on_alive(keys.ALIVE_SERVICE.key(site="demo", service="advisory", instance="a"), True, NOW)
+    state.on_stats(
+        ServiceStats(
+            service="advisory",
+            instance="a",
+            timestamp=NOW,
+            accepted={"vehicle-gps": 100},
+            rejected={"vehicle-gps": {"superseded": 30, "bad-json": 2}},
+        ),
+        NOW,
+    )
+    health = state.health_view(NOW)
+    (advisory,) = health.services
+    assert (advisory.rejected_total, advisory.superseded_total) == (2, 30)
+    assert advisory.rejected == {"vehicle-gps": {"superseded": 30, "bad-json": 2}}
+    assert (health.rejected_total, health.superseded_total) == (2, 30)
+
+
 def test_silent_vehicles_are_forgotten_and_bounded(sample: CorridorSample) -> None:
     st = SiteState("demo", forget_after_s=60.0, max_vehicles=3)
     for k in range(5):
