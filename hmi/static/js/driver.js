@@ -47,7 +47,9 @@ function render() {
   $("#advised").textContent = stale || v.reason !== "ok" ? "—" : kmh(v.advised_speed_mps);
   const mode = v?.mode ? v.mode.toUpperCase() : "";
   $("#mode").textContent = mode;
-  lights.lights = v?.lights_ahead ?? [];
+  // The green a light is aimed at is part of the advice: not shown without it.
+  const advice = !stale && v.reason === "ok";
+  lights.lights = (v?.lights_ahead ?? []).map((la) => (advice ? la : { ...la, target: null }));
 
   let detail = "";
   if (socket.status === "live") detail = "";

@@ -38,3 +38,18 @@ export function stateAfter(events, t) {
   const k = phases.findIndex((ph) => ph.end === null || ph.end > t);
   return k >= 0 && k + 1 < phases.length ? phases[k + 1].state : null;
 }
+
+/** Which green the window starting at `t0` aims for, seen at site time t: 0 the green on now,
+ * 1 the next one, 2 the one after, ...; the first listed green ending after `t0` (a window may
+ * open a little after its green starts, or before it by a margin). null: none listed. */
+export function greenOrdinal(events, t, t0) {
+  let k = 0;
+  for (const ph of phasesFromEvents(events, t)) {
+    if (ph.end !== null && ph.end <= t) continue;
+    if (ph.state !== "green") continue;
+    const onNow = ph.start <= t;
+    if (!onNow) k += 1;
+    if (ph.end === null || ph.end > t0) return onNow ? 0 : k;
+  }
+  return null;
+}

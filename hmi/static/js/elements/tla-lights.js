@@ -1,9 +1,26 @@
 // <tla-lights>: the next lights ahead of a vehicle: id, distance, colour now and countdown
-// (<tla-countdown>), and the green the advice aims for. Set `.lights` to the snapshot's
-// `lights_ahead` list.
+// (<tla-countdown>), and the green the advice aims for, counted from now on the site clock
+// like the countdown ("this green", "next green", "green after next"; the contract's
+// `green_index` counts from the advice's time, and "next green" beside a light that is green
+// now would be ambiguous). Set `.lights` to the snapshot's `lights_ahead` list.
 
+import { siteClock } from "../clock.js";
 import { metres } from "../format.js";
+import { greenOrdinal } from "../signal.js";
 import "./tla-countdown.js";
+
+const AIM = ["aim: this green", "aim: next green", "aim: green after next"];
+
+function targetText(la) {
+  if (la.stale) return "timing stale";
+  if (!la.target) return "";
+  const k = greenOrdinal(la.events, siteClock.now(), la.target.window[0]);
+  if (k === null) return la.target.green_index === 1 ? AIM[1] : AIM[2];
+  return AIM[k] ?? `aim: green no. ${k}`;
+}
+
+const ticking = new Set();
+setInterval(() => ticking.forEach((el) => el.renderTargets()), 100);
 
 class TlaLights extends HTMLElement {
   set lights(list) {
@@ -16,7 +33,22 @@ class TlaLights extends HTMLElement {
   }
 
   connectedCallback() {
+    ticking.add(this);
     this.render();
+  }
+
+  disconnectedCallback() {
+    ticking.delete(this);
+  }
+
+  /** The aim lines only, on the site clock (the countdowns tick by themselves). */
+  renderTargets() {
+    this.querySelectorAll(".light").forEach((row, k) => {
+      const la = this.lights[k];
+      const el = row.querySelector(".light-target");
+      const text = la ? targetText(la) : "";
+      if (el.textContent !== text) el.textContent = text;
+    });
   }
 
   render() {
@@ -44,11 +76,8 @@ class TlaLights extends HTMLElement {
       const events = JSON.stringify(la.stale && !la.known ? [] : la.events);
       const cd = row.querySelector("tla-countdown");
       if (cd.getAttribute("events") !== events) cd.setAttribute("events", events);
-      const target = la.target
-        ? `aim: ${la.target.green_index === 1 ? "next green" : "green after next"}`
-        : "";
-      row.querySelector(".light-target").textContent = la.stale ? "timing stale" : target;
     });
+    this.renderTargets();
   }
 }
 

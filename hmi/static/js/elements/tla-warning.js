@@ -6,7 +6,7 @@ import { reasonText } from "../format.js";
 
 const TEXT = {
   green: { icon: "▲", title: "SPEED UP", sub: "to catch the green" },
-  red: { icon: "▼", title: "SLOW DOWN", sub: "the light ahead will be red" },
+  red: { icon: "▼", title: "SLOW DOWN", sub: "to arrive on green" },
 };
 
 class TlaWarning extends HTMLElement {
