@@ -1,19 +1,20 @@
 """Speed of the HMI's state core: ingesting messages and building the pushed snapshots.
 
-    python -m hmi.bench [--vehicles 1,10,50] [--history-s 300]
+    tla bench hmi [--vehicles 1,10,50] [--history-s 300] [--json]
 
 For each fleet size, the paper corridor's map is loaded and every vehicle gets `history_s`
 seconds of 10 Hz advisories and GPS fixes (timed: decode with the contract codec + state
 update, per message); then the operator snapshot (`SiteView` + JSON, what /ws/site sends at up
-to 5 Hz per client) and one driver snapshot (`VehiclePage` + JSON) are timed. Prints JSON.
+to 5 Hz per client) and one driver snapshot (`VehiclePage` + JSON) are timed. Prints a line
+per fleet size, or one JSON object with `--json`.
 """
 
-import argparse
 import json
 import statistics
-import sys
 import time
 from typing import Any
+
+import click
 
 from hmi.sample_data import CorridorSample, ScriptedDrive
 from hmi.state import SiteState
@@ -82,16 +83,48 @@ def run(vehicles: int, history_s: float) -> dict[str, Any]:
     }
 
 
-def main() -> None:
-    """Command-line entry point."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--vehicles", default="1,10,50", help="fleet sizes, comma-separated")
-    parser.add_argument("--history-s", type=float, default=300.0, help="history per vehicle, s")
-    args = parser.parse_args()
-    sizes = [int(x) for x in args.vehicles.split(",") if x.strip()]
-    results = [run(n, args.history_s) for n in sizes]
-    sys.stdout.write(json.dumps(results, indent=2) + "\n")
+def _sizes(value: str) -> list[int]:
+    try:
+        sizes = [int(x) for x in value.split(",") if x.strip()]
+    except ValueError as exc:
+        raise click.BadParameter(f"not a comma-separated list of integers: {value!r}") from exc
+    if not sizes or min(sizes) < 1:
+        raise click.BadParameter(f"fleet sizes must be integers >= 1: {value!r}")
+    return sizes
+
+
+@click.command("hmi")
+@click.option(
+    "--vehicles", default="1,10,50", show_default=True, help="Fleet sizes, comma-separated."
+)
+@click.option(
+    "--history-s",
+    type=click.FloatRange(min=1.0),
+    default=300.0,
+    show_default=True,
+    help="History per vehicle, s.",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def hmi(vehicles: str, history_s: float, as_json: bool) -> None:
+    """Benchmark the HMI's state core: ingest per message, operator and driver snapshots."""
+    try:
+        sizes = _sizes(vehicles)
+    except click.BadParameter as exc:
+        exc.param_hint = "'--vehicles'"
+        raise
+    results = [run(n, history_s) for n in sizes]
+    if as_json:
+        click.echo(json.dumps({"history_s": history_s, "fleets": results}))
+        return
+    for r in results:
+        click.echo(
+            f"hmi: {r['vehicles']} vehicle(s), {r['messages']} messages: ingest "
+            f"{r['ingest_us_per_message']} us/message; operator snapshot "
+            f"{r['site_snapshot_ms']['median']} ms (p95 {r['site_snapshot_ms']['p95']}), "
+            f"{r['site_snapshot_bytes']} B; driver snapshot "
+            f"{r['vehicle_snapshot_ms']['median']} ms, {r['vehicle_snapshot_bytes']} B"
+        )
 
 
 if __name__ == "__main__":
-    main()
+    hmi()

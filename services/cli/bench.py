@@ -9,6 +9,7 @@ import importlib
 import click
 
 BENCHMARKS: dict[str, str] = {
+    "hmi": "hmi.bench:hmi",
     "e2e": "services.advisory.bench_e2e:e2e",
     "lockstep": "simulator.lockstep_bench:lockstep",
     "mtla": "services.advisory.bench:mtla",
