@@ -9,8 +9,8 @@ import importlib
 import click
 
 BENCHMARKS: dict[str, str] = {
-    "hmi": "hmi.bench:hmi",
     "e2e": "services.advisory.bench_e2e:e2e",
+    "hmi": "hmi.bench:hmi",
     "lockstep": "simulator.lockstep_bench:lockstep",
     "mtla": "services.advisory.bench:mtla",
     "nmpc": "services.advisory.nmpc_bench:nmpc",
