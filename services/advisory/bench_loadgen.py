@@ -153,22 +153,22 @@ def receive(args: argparse.Namespace) -> dict[str, Any]:
         channel = subscriber.handler
 
         def drain() -> None:
-            while True:
-                try:
+            try:
+                while True:
                     sample: zenoh.Sample | None = channel.recv()
-                except zenoh.ZError:
-                    return
-                while sample is not None:
-                    received = time.time()
-                    payload = sample.payload.to_bytes()
-                    at = payload.find(STAMP_FIELD)
-                    if at >= 0:
-                        start = at + len(STAMP_FIELD)
-                        stamp = float(payload[start : payload.find(b",", start)])
-                        vehicle = str(sample.key_expr).split("/")[3]
-                        with lock:
-                            answered[vehicle][stamp] = received - stamp
-                    sample = channel.try_recv()
+                    while sample is not None:
+                        received = time.time()
+                        payload = sample.payload.to_bytes()
+                        at = payload.find(STAMP_FIELD)
+                        if at >= 0:
+                            start = at + len(STAMP_FIELD)
+                            stamp = float(payload[start : payload.find(b",", start)])
+                            vehicle = str(sample.key_expr).split("/")[3]
+                            with lock:
+                                answered[vehicle][stamp] = received - stamp
+                        sample = channel.try_recv()
+            except zenoh.ZError:  # the channel is closed: the session is closing
+                return
 
         threading.Thread(target=drain, name="receive", daemon=True).start()
         _ready_then_time()

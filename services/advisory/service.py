@@ -45,6 +45,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import zenoh
 
@@ -63,11 +64,13 @@ from services.common.zenoh_io import (
 from services.contract import (
     Advisory,
     CanSample,
+    DecodeError,
     FrictionProfile,
     GpsSample,
     Reason,
     Road,
     SignalState,
+    decode,
     keys,
 )
 from services.contract.ids import InvalidIdError
@@ -75,6 +78,9 @@ from services.contract.keys import KeyPattern
 from services.contract.models import Contract
 
 SERVICE = "advisory"
+KEY_CACHE_SIZE = 100_000
+"""Vehicle keys whose parsed id and shard ownership are remembered (the cache is emptied when
+full)."""
 INTAKE_CAPACITY = 16_384
 """GPS and CAN samples waiting for the intake thread at most; beyond, Zenoh stops reading the
 link (so the router drops what it cannot forward, as for any slow subscriber)."""
@@ -84,6 +90,8 @@ DEFAULT_VEHICLE_TIMEOUT_S = 30.0
 INITIAL_GET_TIMEOUT_S = 2.0
 
 log = logging.getLogger("tla.advisory")
+
+V = TypeVar("V", GpsSample, CanSample)
 
 _MAP_PATTERNS: tuple[tuple[KeyPattern, type[Contract]], ...] = (
     (keys.MAP_ROAD, Road),
@@ -95,6 +103,7 @@ _MAP_PATTERNS: tuple[tuple[KeyPattern, type[Contract]], ...] = (
 @dataclass
 class _Actor:
     advisor: VehicleAdvisor
+    advisory_key: str
     last_seen: float
     mailbox: GpsSample | None = None
     queued: bool = False
@@ -133,6 +142,7 @@ class AdvisoryService:
         self._declared = Declared()
         self._lock = threading.Lock()
         self._actors: dict[str, _Actor] = {}
+        self._owners: dict[str, str | None] = {}
         self._queue: queue.SimpleQueue[str | None] = queue.SimpleQueue()
         self._threads: list[threading.Thread] = []
         self._optimizer_factory = _optimizer_factory(self.config.mode)
@@ -182,29 +192,57 @@ class AdvisoryService:
 
     # -- vehicles ------------------------------------------------------------------------
 
-    def _vehicle_of(self, sample: zenoh.Sample, pattern: KeyPattern) -> str | None:
+    def _vehicle_of(self, key: str, pattern: KeyPattern) -> str | None:
+        """The vehicle id in `key` if this shard serves it, else None (a bad key is counted).
+        Keys are remembered (at most `KEY_CACHE_SIZE`): a vehicle sends the same two keys."""
+        if key in self._owners:
+            return self._owners[key]
         try:
-            vehicle = pattern.parse(str(sample.key_expr))["vehicle"]
+            vehicle = pattern.parse(key)["vehicle"]
         except InvalidIdError as exc:
             self.counters.reject(pattern.name, "bad-key", str(exc))
             return None
-        return vehicle if self.shard.owns(vehicle) else None
+        owned = vehicle if self.shard.owns(vehicle) else None
+        if len(self._owners) >= KEY_CACHE_SIZE:
+            self._owners.clear()
+        self._owners[key] = owned
+        return owned
+
+    @staticmethod
+    def _decode(sample: zenoh.Sample, key: str, vehicle: str, model: type[V]) -> V:
+        """`services.common.zenoh_io.decode_sample` for a vehicle key already parsed."""
+        if sample.kind != zenoh.SampleKind.PUT:
+            raise MessageError("bad-kind", f"{key}: {sample.kind} is not a put")
+        try:
+            message = decode(model, sample.payload.to_bytes(), str(sample.encoding))
+        except DecodeError as exc:
+            raise MessageError(exc.reason, f"{key}: {exc}") from exc
+        if message.vehicle_id != vehicle:
+            raise MessageError(
+                "id-mismatch",
+                f"{key}: payload vehicle_id {message.vehicle_id!r} is not {vehicle!r}",
+            )
+        return message
 
     def _actor(self, vehicle: str) -> _Actor:
         actor = self._actors.get(vehicle)
         if actor is None:
             optimizer = self._optimizer_factory(vehicle) if self._optimizer_factory else None
-            actor = _Actor(VehicleAdvisor(vehicle, self.config, optimizer), time.monotonic())
+            actor = _Actor(
+                VehicleAdvisor(vehicle, self.config, optimizer),
+                keys.VEHICLE_ADVISORY.key(site=self.site, vehicle=vehicle),
+                time.monotonic(),
+            )
             self._actors[vehicle] = actor
             log.info("vehicle %s: actor created", vehicle)
         return actor
 
-    def _on_gps(self, sample: zenoh.Sample) -> None:
-        vehicle = self._vehicle_of(sample, keys.VEHICLE_GPS)
+    def _on_gps(self, sample: zenoh.Sample, key: str) -> None:
+        vehicle = self._vehicle_of(key, keys.VEHICLE_GPS)
         if vehicle is None:
             return
         try:
-            fix = decode_sample(sample, keys.VEHICLE_GPS, GpsSample)
+            fix = self._decode(sample, key, vehicle, GpsSample)
         except MessageError as exc:
             self.counters.reject(keys.VEHICLE_GPS.name, exc.reason, str(exc))
             return
@@ -221,12 +259,12 @@ class AdvisoryService:
         if wake:
             self._queue.put(vehicle)
 
-    def _on_can(self, sample: zenoh.Sample) -> None:
-        vehicle = self._vehicle_of(sample, keys.VEHICLE_CAN)
+    def _on_can(self, sample: zenoh.Sample, key: str) -> None:
+        vehicle = self._vehicle_of(key, keys.VEHICLE_CAN)
         if vehicle is None:
             return
         try:
-            can = decode_sample(sample, keys.VEHICLE_CAN, CanSample)
+            can = self._decode(sample, key, vehicle, CanSample)
         except MessageError as exc:
             self.counters.reject(keys.VEHICLE_CAN.name, exc.reason, str(exc))
             return
@@ -264,9 +302,9 @@ class AdvisoryService:
         key = str(sample.key_expr)
         try:
             if key.endswith("/gps"):
-                self._on_gps(sample)
+                self._on_gps(sample, key)
             elif key.endswith("/can"):
-                self._on_can(sample)
+                self._on_can(sample, key)
         except Exception as exc:  # a bug must not stop the intake
             log.exception("filing a sample on %s failed", key)
             self.counters.reject("vehicle", "internal-error", f"{key}: {exc}")
@@ -340,11 +378,7 @@ class AdvisoryService:
                 )
             else:
                 advisory = actor.advisor.decide(self.site_map, fix)
-            put_model(
-                self.session,
-                keys.VEHICLE_ADVISORY.key(site=self.site, vehicle=fix.vehicle_id),
-                advisory,
-            )
+            put_model(self.session, actor.advisory_key, advisory)
             actor.served += 1
             self.counters.accept(keys.VEHICLE_ADVISORY.name)
         except Exception as exc:
