@@ -81,7 +81,12 @@ def _hmi_part(session: zenoh.Session, site: str, host: str, port: int) -> Part:
     from hmi.settings import HmiSettings  # noqa: PLC0415
 
     settings = HmiSettings(site=site, http=f"{host}:{port}")
-    thread = HmiThread(create_app(settings, session=session), host, port)
+    try:
+        thread = HmiThread(create_app(settings, session=session), host, port)
+    except OSError as exc:  # the port is taken, or the host is not ours
+        raise click.BadParameter(
+            f"cannot serve HTTP on {host}:{port}: {exc.strerror or exc}", param_hint="'--http'"
+        ) from exc
 
     async def run(stop: asyncio.Event) -> None:
         await asyncio.to_thread(thread.start)
