@@ -4,12 +4,13 @@
 To add a command, add one line to `COMMANDS`: ``"name": "module.path:click_object"``.
 """
 
-import importlib
 import logging
 import os
 from typing import Any
 
 import click
+
+from services.cli.lazy import LazyGroup
 
 COMMANDS: dict[str, str] = {
     "scenario": "simulator.cli:scenario",
@@ -25,24 +26,9 @@ COMMANDS: dict[str, str] = {
 }
 
 
-class LazyGroup(click.Group):
-    """A click group whose subcommands are imported when first invoked or listed."""
-
-    def list_commands(self, ctx: click.Context) -> list[str]:
-        return sorted(COMMANDS)
-
-    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
-        target = COMMANDS.get(cmd_name)
-        if target is None:
-            return None
-        module_name, attr = target.split(":")
-        command = getattr(importlib.import_module(module_name), attr)
-        if not isinstance(command, click.Command):
-            raise TypeError(f"{target} is not a click command")
-        return command
-
-
-@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(
+    cls=LazyGroup, registry=COMMANDS, context_settings={"help_option_names": ["-h", "--help"]}
+)
 @click.option(
     "--log-level",
     default=lambda: os.environ.get("TLA_LOG_LEVEL", "INFO"),
