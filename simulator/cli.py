@@ -21,8 +21,9 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
+from services.common.cli_options import check_cli_id
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import InvalidIdError, check_id, keys
+from services.contract import keys
 from services.contract.scenario import Scenario, ScenarioError, load_scenario
 from simulator.drivers import DRIVERS, DriverUnavailableError, make_driver
 from simulator.lockstep import (
@@ -239,10 +240,7 @@ def _zenoh_options(
     settings: ZenohSettings,
 ) -> ZenohRunOptions:
     """The lock-step options, checked against the drivers (click.BadParameter if not)."""
-    try:
-        site = check_id(site, "site id")
-    except InvalidIdError as exc:
-        raise click.BadParameter(str(exc), param_hint="'--site'") from exc
+    site = check_cli_id(site, "--site")
     connected = _connected(settings)
     mode = advice_mode or ("mtla" if connected else None)
     explicit = [n for n in names if n in ADVISED and any(n in r for r in requested)]

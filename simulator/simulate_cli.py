@@ -15,12 +15,11 @@ import logging
 from pathlib import Path
 
 import click
-import zenoh
 
 from scenarios import PAPER_CORRIDOR
-from services.activemap.main import check_cli_id, load_map
+from services.common.cli_options import check_cli_id, load_map, open_session
 from services.common.runner import run_until_signalled
-from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
+from services.common.zenoh_setup import ZenohSettings, zenoh_options
 from services.contract import keys
 from simulator.live import LiveConfig, Simulation
 
@@ -86,10 +85,7 @@ def simulate(
         log.warning(
             "no --connect, --listen or --zenoh-config: only this process will see the simulation"
         )
-    try:
-        session = zenoh.open(build_config(zenoh_settings))
-    except zenoh.ZError as exc:
-        raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+    session = open_session(zenoh_settings)
     with session:
         run_until_signalled(Simulation(session, scenario, config).run)
 

@@ -9,37 +9,20 @@ SIGTERM stop the service cleanly (exit code 0). Counters: `get tla/{site}/stats/
 """
 
 import logging
-import os
-import re
-import socket
 from pathlib import Path
 
 import click
-import zenoh
 
 from services.activemap.core import DEFAULT_SPAT_TIMEOUT_S, ActiveMap, MapConfig
 from services.activemap.service import SERVICE, ActiveMapService
 from services.activemap.store import MapStore, StoreError, default_db_path
+from services.common.cli_options import check_cli_id, default_instance, load_map, open_session
 from services.common.runner import run_until_signalled
-from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
-from services.contract import InvalidIdError, check_id, keys
-from services.contract.scenario import Scenario, ScenarioError, load_scenario
+from services.common.zenoh_setup import ZenohSettings, zenoh_options
+from services.contract import keys
+from services.contract.scenario import Scenario
 
 log = logging.getLogger("tla.activemap")
-
-
-def default_instance() -> str:
-    """`<host>-<pid>`, made a valid id."""
-    host = re.sub(r"[^A-Za-z0-9_-]+", "-", socket.gethostname()).strip("-")[:60] or "host"
-    return f"{host}-{os.getpid()}"
-
-
-def load_map(path: Path, option: str = "--map") -> Scenario:
-    """The scenario at `path`, or `click.BadParameter` (for `option`) naming what is wrong."""
-    try:
-        return load_scenario(path)
-    except ScenarioError as exc:
-        raise click.BadParameter(str(exc), param_hint=f"'{option}'") from exc
 
 
 def open_store(path: str | Path) -> MapStore:
@@ -48,14 +31,6 @@ def open_store(path: str | Path) -> MapStore:
         return MapStore(path)
     except StoreError as exc:
         raise click.BadParameter(str(exc), param_hint="'--db'") from exc
-
-
-def check_cli_id(value: str, option: str) -> str:
-    """`value` if it is a valid id, else `click.BadParameter` for `option`."""
-    try:
-        return check_id(value, option.lstrip("-") + " id")
-    except InvalidIdError as exc:
-        raise click.BadParameter(str(exc), param_hint=f"'{option}'") from exc
 
 
 def run_activemap(
@@ -70,10 +45,7 @@ def run_activemap(
     """Open the Zenoh session and serve until SIGINT/SIGTERM; closes the store and session."""
     try:
         core = ActiveMap.from_scenario(scenario, config)
-        try:
-            session = zenoh.open(build_config(settings))
-        except zenoh.ZError as exc:
-            raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+        session = open_session(settings)
         with session:
             log.info(
                 "Zenoh session %s (mode %s, listen %s, connect %s); map of %s from %s",

@@ -11,15 +11,14 @@ SIGTERM stop it cleanly (exit 0). Counters: `get tla/{site}/stats/advisory/{inst
 import logging
 
 import click
-import zenoh
 
-from services.activemap.main import check_cli_id, default_instance
 from services.advisory.engine import EngineConfig
 from services.advisory.service import DEFAULT_VEHICLE_TIMEOUT_S, SERVICE, AdvisoryService
 from services.advisory.sharding import Shard
 from services.advisory.site_map import DEFAULT_SPAT_TIMEOUT_S
+from services.common.cli_options import check_cli_id, default_instance, open_session
 from services.common.runner import run_until_signalled
-from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
+from services.common.zenoh_setup import ZenohSettings, zenoh_options
 from services.contract import keys
 
 log = logging.getLogger("tla.advisory")
@@ -87,10 +86,7 @@ def advisory(
     """Serve MTLA/NMPC advice for every vehicle of a site on Zenoh."""
     site = check_cli_id(site, "--site")
     instance = check_cli_id(instance or default_instance(), "--instance")
-    try:
-        session = zenoh.open(build_config(zenoh_settings))
-    except zenoh.ZError as exc:
-        raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+    session = open_session(zenoh_settings)
     with session:
         service = AdvisoryService(
             session,

@@ -28,13 +28,13 @@ import zenoh
 
 from scenarios import PAPER_CORRIDOR
 from services.activemap.core import ActiveMap, MapConfig
-from services.activemap.main import default_instance, load_map
 from services.activemap.service import ActiveMapService
 from services.activemap.store import MEMORY, MapStore
 from services.advisory.engine import EngineConfig
 from services.advisory.service import AdvisoryService
+from services.common.cli_options import check_cli_id, default_instance, load_map, open_session
 from services.common.runner import run_until_signalled
-from services.common.zenoh_setup import ZenohSettings, build_config
+from services.common.zenoh_setup import ZenohSettings
 from services.contract import keys
 from services.contract.scenario import Scenario
 
@@ -121,10 +121,7 @@ def run_demo(
 ) -> None:
     """Open the embedded session and run every part until SIGINT/SIGTERM."""
     instance = default_instance()
-    try:
-        session = zenoh.open(build_config(settings))
-    except zenoh.ZError as exc:
-        raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+    session = open_session(settings)
     with session, contextlib.closing(MapStore(MEMORY)) as store:
         activemap = ActiveMapService(
             session,
@@ -208,8 +205,6 @@ def demo(
     site: str,
 ) -> None:
     """Run the whole product in one process until Ctrl-C."""
-    from services.activemap.main import check_cli_id  # noqa: PLC0415
-
     site = check_cli_id(site, "--site")
     scenario = load_map(scenario_file, "--scenario")
     http_address = None if http == "off" else _http_address(http)

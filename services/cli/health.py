@@ -18,7 +18,7 @@ import logging
 import click
 import zenoh
 
-from services.activemap.main import check_cli_id
+from services.common.cli_options import check_cli_id
 from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
 from services.contract import keys
 

@@ -24,7 +24,8 @@ from typing import Any
 import click
 import zenoh
 
-from services.common.zenoh_setup import ZenohSettings, build_config, zenoh_options
+from services.common.cli_options import open_session
+from services.common.zenoh_setup import ZenohSettings, zenoh_options
 from services.contract import DecodeError, ServiceStats, decode, keys
 from services.contract.ids import InvalidIdError
 
@@ -183,10 +184,7 @@ def status(*, site: str, as_json: bool, timeout_s: float, zenoh_settings: ZenohS
     except InvalidIdError as exc:
         raise click.BadParameter(str(exc), param_hint="'--site'") from exc
     settings = status_settings(zenoh_settings)
-    try:
-        session = zenoh.open(build_config(settings))
-    except zenoh.ZError as exc:
-        raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+    session = open_session(settings)
     with session:
         result = collect_status(session, site, timeout_s)
     if as_json:
