@@ -21,9 +21,14 @@ from typing import Any
 import click
 from click.core import ParameterSource
 
-from services.common.cli_options import check_cli_id
+from services.common.cli_options import (
+    check_cli_id,
+    dt_option,
+    rate_option,
+    seed_option,
+    site_option,
+)
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import keys
 from services.contract.scenario import Scenario, ScenarioError, load_scenario
 from simulator.drivers import DRIVERS, DriverUnavailableError, make_driver
 from simulator.lockstep import (
@@ -92,22 +97,9 @@ def scenario() -> None:
     default=None,
     help="Output directory (default: ./scenario-runs/<scenario name>).",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@click.option(
-    "--dt",
-    "dt_s",
-    type=click.FloatRange(min=0.0, max=1.0, min_open=True),
-    default=0.1,
-    show_default=True,
-    help="Control step, s.",
-)
-@click.option(
-    "--gps-hz",
-    type=click.FloatRange(min=0.0, min_open=True),
-    default=10.0,
-    show_default=True,
-    help="GPS rate, Hz.",
-)
+@seed_option
+@dt_option()
+@rate_option("--gps-hz", 10.0, "GPS rate, Hz.")
 @click.option(
     "--gps-noise",
     "gps_noise_m",
@@ -116,20 +108,8 @@ def scenario() -> None:
     show_default=True,
     help="GPS position noise σ per axis, m.",
 )
-@click.option(
-    "--can-hz",
-    type=click.FloatRange(min=0.0, min_open=True),
-    default=10.0,
-    show_default=True,
-    help="CAN rate, Hz.",
-)
-@click.option(
-    "--tyre-hz",
-    type=click.FloatRange(min=0.0, min_open=True),
-    default=1.0,
-    show_default=True,
-    help="Smart-tyre rate, Hz.",
-)
+@rate_option("--can-hz", 10.0, "CAN rate, Hz.")
+@rate_option("--tyre-hz", 1.0, "Smart-tyre rate, Hz.")
 @click.option(
     "--tyre-noise",
     type=click.FloatRange(min=0.0),
@@ -143,9 +123,7 @@ def scenario() -> None:
     is_flag=True,
     help="Advised drivers in lock-step through the real services (own ones unless --connect).",
 )
-@click.option(
-    "--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id (--via-zenoh)."
-)
+@site_option("Edge site id (--via-zenoh).")
 @click.option(
     "--mode",
     "advice_mode",

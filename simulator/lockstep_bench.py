@@ -16,8 +16,8 @@ from typing import Any
 import click
 
 from scenarios import PAPER_CORRIDOR
+from services.common.cli_options import site_option
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import keys
 from services.contract.scenario import load_scenario
 from simulator.lockstep import LockstepError, ZenohRunOptions, run_via_zenoh, zenoh_summary
 from simulator.metrics import summarize
@@ -68,7 +68,7 @@ def run_lockstep_bench(
 @click.command()
 @click.option("--driver", type=click.Choice(["mtla", "nmpc"]), default="mtla", show_default=True)
 @click.option("--repeat", type=click.IntRange(min=1), default=3, show_default=True)
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@site_option()
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout.")
 @zenoh_options(mode_alias=False)
 def lockstep(

@@ -17,10 +17,16 @@ from pathlib import Path
 import click
 
 from scenarios import PAPER_CORRIDOR
-from services.common.cli_options import check_cli_id, load_map, open_session
+from services.common.cli_options import (
+    check_cli_id,
+    dt_option,
+    load_map,
+    open_session,
+    seed_option,
+    site_option,
+)
 from services.common.runner import run_until_signalled
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import keys
 from simulator.live import LiveConfig, Simulation
 
 log = logging.getLogger("tla.simulator")
@@ -50,16 +56,9 @@ log = logging.getLogger("tla.simulator")
     help="Driver of every vehicle; mtla and nmpc follow the advisories they receive.",
 )
 @click.option("--loop", is_flag=True, help="Start the scenario again when it is over.")
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@click.option(
-    "--dt",
-    "dt_s",
-    type=click.FloatRange(min=0.0, max=1.0, min_open=True),
-    default=0.1,
-    show_default=True,
-    help="Control step, simulated s.",
-)
+@site_option()
+@seed_option
+@dt_option("Control step, simulated s.")
 @click.option("--instance", default="sim", show_default=True, help="Instance id.")
 @zenoh_options
 def simulate(

@@ -16,10 +16,15 @@ import click
 from services.activemap.core import DEFAULT_SPAT_TIMEOUT_S, ActiveMap, MapConfig
 from services.activemap.service import SERVICE, ActiveMapService
 from services.activemap.store import MapStore, StoreError, default_db_path
-from services.common.cli_options import check_cli_id, default_instance, load_map, open_session
+from services.common.cli_options import (
+    check_cli_id,
+    default_instance,
+    load_map,
+    open_session,
+    site_option,
+)
 from services.common.runner import run_until_signalled
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import keys
 from services.contract.scenario import Scenario
 
 log = logging.getLogger("tla.activemap")
@@ -71,7 +76,7 @@ def run_activemap(
     help="Scenario file with the static road, signals and friction.",
 )
 @click.option("--db", default=None, help="SQLite database (default: user data dir).")
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@site_option()
 @click.option(
     "--spat-timeout",
     type=click.FloatRange(min=0.0, min_open=True),

@@ -16,10 +16,9 @@ from services.advisory.engine import EngineConfig
 from services.advisory.service import DEFAULT_VEHICLE_TIMEOUT_S, SERVICE, AdvisoryService
 from services.advisory.sharding import Shard
 from services.advisory.site_map import DEFAULT_SPAT_TIMEOUT_S
-from services.common.cli_options import check_cli_id, default_instance, open_session
+from services.common.cli_options import check_cli_id, default_instance, open_session, site_option
 from services.common.runner import run_until_signalled
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
-from services.contract import keys
 
 log = logging.getLogger("tla.advisory")
 
@@ -41,7 +40,7 @@ def parse_shard(ctx: click.Context, param: click.Parameter, value: str) -> Shard
     show_default=True,
     help="Non-optimal MTLA, or the optimal NMPC on top of it.",
 )
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@site_option()
 @click.option(
     "--shard",
     default="0/1",

@@ -32,10 +32,15 @@ from services.activemap.service import ActiveMapService
 from services.activemap.store import MEMORY, MapStore
 from services.advisory.engine import EngineConfig
 from services.advisory.service import AdvisoryService
-from services.common.cli_options import check_cli_id, default_instance, load_map, open_session
+from services.common.cli_options import (
+    check_cli_id,
+    default_instance,
+    load_map,
+    open_session,
+    site_option,
+)
 from services.common.runner import run_until_signalled
 from services.common.zenoh_setup import ZenohSettings
-from services.contract import keys
 from services.contract.scenario import Scenario
 
 DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
@@ -194,7 +199,7 @@ def run_demo(
     metavar="HOST:PORT",
     help="Where the HMI serves HTTP; 'off' for no HMI.",
 )
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@site_option()
 def demo(
     *,
     scenario_file: Path,

@@ -24,7 +24,7 @@ from typing import Any
 import click
 import zenoh
 
-from services.common.cli_options import open_session
+from services.common.cli_options import open_session, site_option
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
 from services.contract import DecodeError, ServiceStats, decode, keys
 from services.contract.ids import InvalidIdError
@@ -162,7 +162,7 @@ def status_settings(settings: ZenohSettings) -> ZenohSettings:
 
 
 @click.command()
-@click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help="Edge site id.")
+@site_option()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option(
     "--timeout",

@@ -1,4 +1,4 @@
-"""Argument checks shared by the `tla` commands.
+"""Click options and argument checks shared by the `tla` commands.
 
 Each check raises `click.BadParameter` naming the option (exit code 2) or `click.ClickException`
 (exit code 1), so every command refuses bad input the same way before anything starts.
@@ -7,14 +7,18 @@ Each check raises `click.BadParameter` naming the option (exit code 2) or `click
 import os
 import re
 import socket
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, TypeVar
 
 import click
 import zenoh
 
 from services.common.zenoh_setup import ZenohSettings, build_config
-from services.contract import InvalidIdError, check_id
+from services.contract import InvalidIdError, check_id, keys
 from services.contract.scenario import Scenario, ScenarioError, load_scenario
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 
 def default_instance() -> str:
@@ -45,3 +49,36 @@ def open_session(settings: ZenohSettings) -> zenoh.Session:
         return zenoh.open(build_config(settings))
     except zenoh.ZError as exc:
         raise click.ClickException(f"cannot open the Zenoh session: {exc}") from exc
+
+
+def site_option(help: str = "Edge site id.") -> Callable[[F], F]:
+    """`--site ID` (default `keys.DEFAULT_SITE`); check it with `check_cli_id`."""
+    return click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help=help)
+
+
+def seed_option(func: F) -> F:
+    """`--seed N` (default 0): the random seed of a simulation."""
+    return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(func)
+
+
+def dt_option(help: str = "Control step, s.") -> Callable[[F], F]:
+    """`--dt S` passed as `dt_s`: a simulation's control step, in (0, 1] s (default 0.1)."""
+    return click.option(
+        "--dt",
+        "dt_s",
+        type=click.FloatRange(min=0.0, max=1.0, min_open=True),
+        default=0.1,
+        show_default=True,
+        help=help,
+    )
+
+
+def rate_option(flag: str, default: float, help: str) -> Callable[[F], F]:
+    """`flag HZ`: a positive rate, Hz."""
+    return click.option(
+        flag,
+        type=click.FloatRange(min=0.0, min_open=True),
+        default=default,
+        show_default=True,
+        help=help,
+    )
