@@ -472,7 +472,8 @@ def summarise(  # noqa: PLR0917
 
 
 def search(bench: Bench, mode: str, names: list[str], start: int, limit: int) -> dict[str, Any]:
-    """Largest N served: double from `start` while served, then bisect to within 10 %."""
+    """Largest N served: from `start`, double while served (up to `limit`), or halve while not;
+    then bisect between the largest served and the smallest failed N to within 10 %."""
     trail: list[dict[str, Any]] = []
 
     def ok(n: int) -> bool:
@@ -480,27 +481,29 @@ def search(bench: Bench, mode: str, names: list[str], start: int, limit: int) ->
         trail.append(result)
         return bool(result["served"])
 
-    lo, hi = 0, None
+    lo, hi = 0, None  # largest N served, smallest N failed
     n = start
-    while n <= limit:
+    while hi is None and n <= limit:  # double while served
         if ok(n):
-            lo = n
-            n *= 2
+            lo, n = n, n * 2
         else:
             hi = n
-            break
-    if hi is None:
-        return {"max_served": lo, "capped_at": limit, "trail": trail}
-    while lo and hi - lo > max(1, lo // 10):
+    while hi is not None and lo == 0 and hi > 1:  # halve while failed
+        n = hi // 2
+        if ok(n):
+            lo = n
+        else:
+            hi = n
+    while hi is not None and lo and hi - lo > max(1, lo // 10):  # bisect
         mid = (lo + hi) // 2
         if ok(mid):
             lo = mid
         else:
             hi = mid
-    if not lo and start > 1:  # even `start` failed: look below it
-        sub = search(bench, mode, names, 1, start // 2)
-        return {**sub, "trail": trail + sub["trail"]}
-    return {"max_served": lo, "first_failed": hi, "trail": trail}
+    out: dict[str, Any] = {"max_served": lo, "first_failed": hi, "trail": trail}
+    if hi is None:
+        out["capped_at"] = limit
+    return out
 
 
 def run_bench(

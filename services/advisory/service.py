@@ -7,8 +7,8 @@ Subscribes (site `{site}`):
   known, so it works whichever of it and the active map starts first (the active map publishes
   its road once at start, and a session that has just opened may publish before it has learnt
   of our subscribers, or query before it knows the queryables: that put or get finds nothing);
-  `tla/{site}/vehicle/*/gps` and `.../can`; the vehicles' liveliness tokens
-  `tla/{site}/alive/vehicle/*`.
+  `tla/{site}/vehicle/*/*` for the GPS and CAN samples (other vehicle topics are ignored); the
+  vehicles' liveliness tokens `tla/{site}/alive/vehicle/*`.
 Publishes:
   `tla/{site}/vehicle/{id}/advisory`: one `Advisory` per GPS sample served (see below), with
   `sample_timestamp` = the fix's timestamp and `compute_ms` = the decision's own time.
@@ -30,7 +30,8 @@ on `workers` worker threads, never on Zenoh's threads. Each vehicle has a one-sl
 holding only its newest fix (an advice for an old position is worthless): a newer fix replaces
 an unserved one, which is counted as superseded. A vehicle is served by one worker at a time,
 so its actor needs no lock.
-With `--shard k/N` fixes of vehicles outside the shard are dropped by key, before decoding.
+With `--shard k/N` samples of vehicles outside the shard are dropped by key, before decoding
+(each replica still receives every sample: the router's load grows with the replicas).
 An actor is created on a vehicle's first sample and dropped when its liveliness token goes away
 or after `vehicle_timeout_s` of silence (wall clock: this is housekeeping, not the algorithm).
 Samples are refused (counted, nothing published) when their payload's `vehicle_id` differs from
