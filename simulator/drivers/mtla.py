@@ -20,7 +20,6 @@ Vehicle half (`AdviceFollower`), the paper's "follows the advice perfectly":
   `guard_interventions`).
 """
 
-import dataclasses
 import math
 
 from services.advisory.mtla import Corridor, MtlaParams, MtlaResult, advise_mtla
@@ -32,6 +31,7 @@ from simulator.drivers.common import (
     arrival_time_s,
     desired_speed_mps,
 )
+from simulator.drivers.guard import GuardParams, StopLineGuard
 
 
 class MtlaAdvisor:
@@ -92,14 +92,6 @@ def follow_accel(v_mps: float, v_ref_mps: float, a_ref_mps2: float, dt_s: float)
     return 0.0
 
 
-@dataclasses.dataclass(frozen=True)
-class GuardParams:
-    """The stop-line guard of an advised driver."""
-
-    guard_window_s: float = 0.2
-    """the light must be green this long before and after the predicted crossing, s"""
-
-
 class AdviceFollower:
     """The vehicle half of an advised driver 2 (see the module docstring)."""
 
@@ -111,11 +103,9 @@ class AdviceFollower:
     ) -> None:
         self.ctx = ctx
         self.logic = LightLogic(ctx, params)
-        self.guard = guard or GuardParams()
+        self.guard = StopLineGuard(ctx, self.logic, guard)
         self.v_des = desired_speed_mps(ctx)
         self.dt = ctx.dt_s
-        self.latched: set[str] = set()
-        self._line = {c.signal_id: c.s_m for c in ctx.signals}
 
     def command(self, obs: Observation) -> Command:
         """Follow the last advice; driver 1's rules for lights it does not plan; the guard."""
@@ -135,31 +125,22 @@ class AdviceFollower:
             v_pred = self.v_des
             a_pred = logic.params.predict_accel_fraction * logic.a_c if v < v_pred else 0.0
             targets = ()
-        self.latched = {sid for sid in self.latched if self._line[sid] > s}
+        guard = self.guard
+        guard.release_passed(s)
         guard_signal: str | None = None
         a_cmd = a
         for light in logic.lights_ahead(s):
             gap = light.s_m - s
             t_arr = arrival_time_s(gap, v, a_pred, v_pred)
             b = logic.braking_limit(s, light.s_m)
-            if light.signal_id in targets and light.signal_id not in self.latched:
-                if math.isinf(t_arr):
-                    continue
-                tc = t + t_arr
-                w = self.guard.guard_window_s
-                if light.green_over(tc - w, tc + w):
-                    continue
-                v1 = max(v + a * dt, 0.0)
-                gap1 = gap - (v * dt + 0.5 * a * dt * dt)
-                if logic.kinematic_decel(v1, gap1) <= b:
-                    continue  # still time: the next advice may correct it
-                self.latched.add(light.signal_id)
+            if light.signal_id in targets and light.signal_id not in guard.latched:
+                if not guard.latch(light, t + t_arr, v_mps=v, a_mps2=a, gap_m=gap, b_mps2=b):
+                    continue  # green at the crossing, or still time: the next advice may fix it
                 guard_signal = light.signal_id
-            if light.signal_id in self.latched:
-                if logic.must_stop(light, t, arrival_in_s=t_arr, v_mps=v, gap_m=gap, b_mps2=b):
-                    a_cmd = min(a_cmd, -logic.kinematic_decel(v, gap))
-                else:
-                    self.latched.discard(light.signal_id)
+            if light.signal_id in guard.latched:
+                brake = guard.hold(light, t, arrival_in_s=t_arr, v_mps=v, gap_m=gap, b_mps2=b)
+                if brake is not None:
+                    a_cmd = min(a_cmd, brake)
                 continue
             if logic.must_stop(light, t, arrival_in_s=t_arr, v_mps=v, gap_m=gap, b_mps2=b):
                 a_cmd = min(a_cmd, logic.stop_accel(v, gap, self.v_des, b))

@@ -32,7 +32,8 @@ import numpy as np
 from services.advisory.nmpc import NmpcAdvisor, NmpcParams, NmpcResult
 from simulator.drivers.base import Advice, Command, DriverContext, EdgeSample, Observation
 from simulator.drivers.common import DriverParams, LightLogic
-from simulator.drivers.mtla import AdviceFollower, GuardParams, MtlaAdvisor
+from simulator.drivers.guard import GuardParams, StopLineGuard
+from simulator.drivers.mtla import AdviceFollower, MtlaAdvisor
 
 SIM_PARAMS = NmpcParams(deadline_ms=1e4)
 """The NMPC of the simulator: simulated time does not wait for the solver, so a wall-clock
@@ -125,11 +126,9 @@ class NmpcFollower:
         self.ctx = ctx
         self.dt = ctx.dt_s
         self.logic = LightLogic(ctx, params)
-        self.guard = guard or GuardParams()
+        self.guard = StopLineGuard(ctx, self.logic, guard)
         self.fallback = AdviceFollower(ctx, params, guard)
         self.jerk_max = ctx.model.jerk_max_mps3
-        self.latched: set[str] = set()
-        self._line = {c.signal_id: c.s_m for c in ctx.signals}
 
     def command(self, obs: Observation) -> Command:
         """Apply the next node's optimal acceleration, under the red-light guard."""
@@ -152,28 +151,22 @@ class NmpcFollower:
         k = round((t - adv.sample_t_s) / dt) + 1
         prof = adv.profile_a_mps2
         a = prof[min(max(k, 1), len(prof) - 1)]
-        self.latched = {sid for sid in self.latched if self._line[sid] > s}
+        guard = self.guard
+        guard.release_passed(s)
         guard_signal: str | None = None
         a_cmd = a
         for light in logic.lights_ahead(s):
             gap = light.s_m - s
             b = logic.braking_limit(s, light.s_m)
-            if light.signal_id not in self.latched:
+            if light.signal_id not in guard.latched:
                 tc = predicted_crossing_s(res, light.s_m)
-                w = self.guard.guard_window_s
-                if math.isinf(tc) or light.green_over(tc - w, tc + w):
-                    continue
-                v1 = max(v + a * dt, 0.0)
-                gap1 = gap - (v * dt + 0.5 * a * dt * dt)
-                if logic.kinematic_decel(v1, gap1) <= b:
-                    continue  # still time: the next advice may correct it
-                self.latched.add(light.signal_id)
+                if not guard.latch(light, tc, v_mps=v, a_mps2=a, gap_m=gap, b_mps2=b):
+                    continue  # green at the crossing, or still time: the next advice may fix it
                 guard_signal = light.signal_id
             t_arr = gap / v if v > 0.0 else math.inf
-            if logic.must_stop(light, t, arrival_in_s=t_arr, v_mps=v, gap_m=gap, b_mps2=b):
-                a_cmd = min(a_cmd, -logic.kinematic_decel(v, gap))
-            else:
-                self.latched.discard(light.signal_id)
+            brake = guard.hold(light, t, arrival_in_s=t_arr, v_mps=v, gap_m=gap, b_mps2=b)
+            if brake is not None:
+                a_cmd = min(a_cmd, brake)
         if not math.isfinite(a_cmd):
             a_cmd = -1e3
         return Command(
