@@ -17,8 +17,9 @@ from services.common.runner import BackgroundService
 from services.common.zenoh_setup import ZenohSettings, build_config
 from services.contract import keys
 from services.contract.scenario import Scenario
+from tests.support.waiting import free_port, wait_until
 
-from .harness import INSTANCE, SITE, TIMEOUT_S, Client, RunningMap, free_port, wait_until
+from .harness import INSTANCE, SITE, TIMEOUT_S, Client, RunningMap
 
 
 @pytest.fixture

@@ -1,7 +1,6 @@
 """Helpers of the active map's service tests: the client session and a running map."""
 
 import queue
-import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -14,26 +13,13 @@ from services.activemap.store import MapStore
 from services.common.runner import BackgroundService
 from services.contract import MODELS_BY_NAME, ServiceStats, decode, keys
 from services.contract.models import Contract
+from tests.support.waiting import wait_matching
 
 M = TypeVar("M", bound=Contract)
 
 SITE = "demo"
 INSTANCE = "test"
 TIMEOUT_S = 5.0
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_until(check: Callable[[], bool], timeout_s: float = TIMEOUT_S) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.01)
 
 
 @dataclass
@@ -93,11 +79,7 @@ class Client:
             self.published.get_nowait()
 
     def wait_matching(self, key: str) -> None:
-        publisher = self.session.declare_publisher(key)
-        try:
-            wait_until(lambda: publisher.matching_status.matching)
-        finally:
-            publisher.undeclare()
+        wait_matching(self.session, key, TIMEOUT_S)
 
 
 @dataclass

@@ -3,12 +3,7 @@ tested in tests/e2e/test_demo.py), checked by a client that uses only `zenoh`,
 `json` and `jsonschema` (the project only writes the schemas, with `tla schema --out`)."""
 
 import json
-import os
-import signal
-import socket
 import subprocess
-import sys
-import threading
 import time
 from pathlib import Path
 
@@ -16,63 +11,12 @@ import jsonschema
 import pytest
 import zenoh
 
+from tests.support.tla_process import TLA, Process, clean_env
+from tests.support.waiting import free_port
+
 pytestmark = pytest.mark.zenoh
 
-TLA = Path(sys.executable).parent / "tla"
 SCENARIO = Path(__file__).resolve().parents[3] / "scenarios" / "paper-corridor-4tl.json"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def clean_env(tmp_path: Path) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("TLA_")}
-    env["XDG_DATA_HOME"] = str(tmp_path / "data")  # nothing lands in the real user data dir
-    env["TLA_LOG_LEVEL"] = "INFO"
-    return env
-
-
-class Process:
-    """A `tla` subprocess whose stderr lines are collected as they come."""
-
-    def __init__(self, args: list[str], env: dict[str, str]) -> None:
-        assert TLA.exists(), f"console script {TLA} is not installed"
-        self.proc = subprocess.Popen(
-            [str(TLA), *args], env=env, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True
-        )
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.proc.stderr is not None
-        for line in self.proc.stderr:
-            self.lines.append(line)
-
-    def wait_for_line(self, text: str, timeout_s: float = 30.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            for line in list(self.lines):
-                if text in line:
-                    return line
-            if self.proc.poll() is not None:
-                break
-            time.sleep(0.02)
-        raise AssertionError(f"no line with {text!r}; stderr:\n{''.join(self.lines)}")
-
-    def interrupt(self, sig: int = signal.SIGINT, timeout_s: float = 15.0) -> int:
-        self.proc.send_signal(sig)
-        code = self.proc.wait(timeout_s)
-        self._reader.join(5.0)
-        return code
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(5.0)
 
 
 def client(endpoint: str) -> zenoh.Session:
@@ -93,7 +37,7 @@ def get_map(session: zenoh.Session, selector: str, want: int) -> list[zenoh.Samp
 
 
 def test_activemap_serves_schema_valid_json(tmp_path: Path) -> None:
-    env = clean_env(tmp_path)
+    env = clean_env(tmp_path / "data")
     subprocess.run([str(TLA), "schema", "--out", str(tmp_path / "contract")], env=env, check=True)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     args = ["activemap", "--map", str(SCENARIO), "--listen", endpoint]
@@ -150,7 +94,7 @@ def test_bad_map_is_refused_before_starting(
         path.write_text(content)
     result = subprocess.run(
         [str(TLA), "activemap", "--map", str(path), "--db", str(tmp_path / "x.db")],
-        env=clean_env(tmp_path),
+        env=clean_env(tmp_path / "data"),
         capture_output=True,
         text=True,
         timeout=60,
@@ -170,7 +114,7 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
     ]:
         result = subprocess.run(
             [str(TLA), "activemap", "--map", str(SCENARIO), *extra],
-            env=clean_env(tmp_path),
+            env=clean_env(tmp_path / "data"),
             capture_output=True,
             text=True,
             timeout=60,
@@ -183,7 +127,7 @@ def test_bad_arguments_are_refused(tmp_path: Path) -> None:
 def test_demo_refuses_a_bad_scenario(tmp_path: Path) -> None:
     result = subprocess.run(
         [str(TLA), "demo", "--scenario", str(tmp_path / "missing.json")],
-        env=clean_env(tmp_path),
+        env=clean_env(tmp_path / "data"),
         capture_output=True,
         text=True,
         timeout=60,

@@ -25,8 +25,9 @@ from services.contract import (
 from services.contract.scenario import KMH, Scenario
 from services.geometry import RoadGeometry, road_from_scenario
 from services.geometry.road import geodetic_from_enu
+from tests.support.waiting import wait_until
 
-from .harness import SITE, Client, RunningMap, wait_until
+from .harness import SITE, Client, RunningMap
 
 pytestmark = pytest.mark.zenoh
 

@@ -15,6 +15,7 @@ from services.advisory.service import AdvisoryService
 from services.common.runner import BackgroundService
 from services.contract import keys
 from services.contract.scenario import Scenario
+from tests.support.waiting import free_port, wait_until
 
 from .harness import (
     SITE,
@@ -23,9 +24,7 @@ from .harness import (
     PaperRoad,
     RunningAdvisory,
     advisory_of,
-    free_port,
     session_config,
-    wait_until,
 )
 
 

@@ -2,9 +2,7 @@
 map), a running advisory service, and GPS fixes on the paper road."""
 
 import queue
-import socket
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import zenoh
@@ -27,25 +25,12 @@ from services.contract import (
 from services.contract.models import Contract
 from services.contract.scenario import Scenario
 from services.geometry import RoadGeometry, road_from_scenario
+from tests.support.waiting import wait_matching
 
 SITE = "demo"
 TIMEOUT_S = 5.0
 T0 = 1_050.0
 """Site time the tests start at, s: a cycle start of every plan of the paper road."""
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_until(check: Callable[[], bool], timeout_s: float = TIMEOUT_S) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.01)
 
 
 def session_config(*, listen: str | None = None, connect: str | None = None) -> zenoh.Config:
@@ -175,11 +160,7 @@ class Client:
         return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=1.0))
 
     def wait_matching(self, key: str) -> None:
-        publisher = self.session.declare_publisher(key)
-        try:
-            wait_until(lambda: publisher.matching_status.matching)
-        finally:
-            publisher.undeclare()
+        wait_matching(self.session, key, TIMEOUT_S)
 
 
 @dataclass

@@ -16,6 +16,7 @@ from services.common.runner import BackgroundService
 from services.common.signal_timing import spat_from_plan
 from services.contract import CanSample, Reason, ServiceStats, keys
 from services.contract.scenario import Scenario
+from tests.support.waiting import wait_until
 
 from .harness import (
     SITE,
@@ -25,7 +26,6 @@ from .harness import (
     PaperRoad,
     RunningAdvisory,
     session_config,
-    wait_until,
 )
 
 pytestmark = pytest.mark.zenoh

@@ -90,7 +90,7 @@ def test_bad_site_is_refused() -> None:
 
 
 def test_nowhere_to_connect_is_a_clear_error() -> None:
-    from .harness import free_port  # noqa: PLC0415
+    from tests.support.waiting import free_port  # noqa: PLC0415
 
     result = CliRunner().invoke(status, ["--connect", f"tcp/127.0.0.1:{free_port()}"])
     assert result.exit_code == 1

@@ -1,18 +1,12 @@
 """Two real Zenoh peers on loopback (multicast off), on a free port per test."""
 
-import socket
 from collections.abc import Iterator
 
 import pytest
 import zenoh
 
 from services.common.zenoh_setup import ZenohSettings, build_config
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from tests.support.waiting import free_port
 
 
 @pytest.fixture

@@ -3,8 +3,6 @@
 import asyncio
 import json
 import threading
-import time
-from collections.abc import Callable
 
 import pytest
 import zenoh
@@ -23,6 +21,7 @@ from services.common.zenoh_io import (
     put_model,
 )
 from services.contract import ServiceStats, TyreSample, decode, keys
+from tests.support.waiting import wait_matching, wait_until
 
 pytestmark = pytest.mark.zenoh
 
@@ -31,23 +30,6 @@ TYRE_KEYS = keys.VEHICLE_TYRE.wildcard(site="demo")
 
 def tyre(vehicle: str = "ego", mu: float = 0.5, t: float = 1.0) -> TyreSample:
     return TyreSample(vehicle_id=vehicle, timestamp=t, lat=45.5, lon=9.1, mu=mu, confidence=0.8)
-
-
-def wait_until(check: Callable[[], bool], timeout_s: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.005)
-
-
-def wait_matching(session: zenoh.Session, key: str) -> None:
-    """Until `session` knows a remote subscriber for `key`."""
-    publisher = session.declare_publisher(key)
-    try:
-        wait_until(lambda: publisher.matching_status.matching)
-    finally:
-        publisher.undeclare()
 
 
 def test_subscriber_decodes_checks_and_counts(
