@@ -17,6 +17,7 @@ COMMANDS: dict[str, str] = {
     "schema": "services.cli.schema:schema",
     "activemap": "services.activemap.main:activemap",
     "demo": "services.cli.demo:demo",
+    "advisory": "services.advisory.main:advisory",
     "advise": "services.advisory.cli:advise",
     "bench": "services.cli.bench:bench",
     "hmi": "hmi.main:hmi",
