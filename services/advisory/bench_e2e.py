@@ -10,6 +10,10 @@ and generator is a Zenoh client of the router. This process only orchestrates, f
 signals' SPaT every 0.5 s (wall-clock time, fixed-time plans of the paper road) and reads
 the advisories' counters (`get tla/{site}/stats/advisory/*`) before and after each level.
 
+Every level uses the same vehicle ids (`g{k}-{i}`): with fresh ids per level, zenohd's cost
+per message grew with every level (measured: a router CPU time 3x higher for the same 400
+vehicles after two bigger levels, which then failed), so the levels were not independent.
+
 A level (mode, N) is *served* when: p99 latency < 100 ms; no counted fix lost (every fix left
 unanswered was replaced by a newer one of the same vehicle, and the service's `superseded`
 counter accounts for them); the service rejected nothing else; and the generators offered at
@@ -50,6 +54,8 @@ P99_LIMIT_MS = 100.0
 MIN_OFFERED = 0.95
 SPAT_PERIOD_S = 0.5
 START_TIMEOUT_S = 60.0
+IDLE_CPU = 0.1
+"""Router + replicas count as idle under this fraction of one core (between levels)."""
 
 ROUTER_SCRIPT = """
 import signal, sys, threading, zenoh
@@ -304,11 +310,16 @@ class Bench:
         return out
 
     def settle(self, names: list[str], quiet_s: float = 1.0, limit_s: float = 60.0) -> float:
-        """Wait until the replicas publish nothing more for `quiet_s` (a backlog from an
-        overloaded level would otherwise spill into the next); returns the time waited, s."""
+        """Wait until the replicas have published nothing for `quiet_s` and the router and
+        replicas are idle (together under `IDLE_CPU` of a core over `quiet_s`): a backlog
+        from an overloaded level would otherwise spill into the next (measured: zenohd kept
+        burning a core for many seconds after an overload). Returns the time waited, s."""
         start = time.monotonic()
+        pids = [c.proc.pid for c in self.children if c.name in (*names, "router")]
         last: tuple[int, ...] = ()
         changed = start
+        cpu_at = (start, sum(cpu_seconds(p) or 0.0 for p in pids))
+        idle = False
         while time.monotonic() - start < limit_s:
             now_stats = self.stats(names)
             counts = tuple(
@@ -318,7 +329,11 @@ class Bench:
             now = time.monotonic()
             if counts != last:
                 last, changed = counts, now
-            elif now - changed >= quiet_s:
+            if now - cpu_at[0] >= quiet_s:
+                cpu = sum(cpu_seconds(p) or 0.0 for p in pids)
+                idle = (cpu - cpu_at[1]) / (now - cpu_at[0]) < IDLE_CPU
+                cpu_at = (now, cpu)
+            if idle and now - changed >= quiet_s:
                 break
             time.sleep(0.2)
         return round(time.monotonic() - start, 2)
@@ -356,7 +371,7 @@ class Bench:
                 "--vehicles",
                 str(size),
                 "--prefix",
-                f"L{self.level_count}g{k}-",
+                f"g{k}-",
                 "--warmup",
                 str(setup.warmup_s),
                 "--duration",
