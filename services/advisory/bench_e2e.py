@@ -16,8 +16,9 @@ vehicles after two bigger levels, which then failed), so the levels were not ind
 
 A level (mode, N) is *served* when: p99 latency < 100 ms; no counted fix lost (every fix left
 unanswered was replaced by a newer one of the same vehicle, and the service's `superseded`
-counter accounts for them); the service rejected nothing else; and the generators offered at
-least 95 % of the nominal rate (else the generator, not the service, was the limit and the
+counter accounts for at least as many: a fix dropped on the way would look superseded to the
+receiver, but not to the service); the service rejected nothing else; and the generators
+offered at least 95 % of the nominal rate (else the generator, not the service, was the limit and the
 level is reported as not served). The search doubles N from `--search-from` while served,
 then bisects between the last served and the first failed N until they are within 10 %.
 """
@@ -465,6 +466,7 @@ def summarise(  # noqa: PLR0917
         and p99 is not None
         and p99 < P99_LIMIT_MS
         and lost == 0
+        and superseded <= superseded_service
         and not rejected
         and offered >= MIN_OFFERED
     )
@@ -475,6 +477,7 @@ def summarise(  # noqa: PLR0917
         "answered": len(latencies),
         "superseded": superseded,
         "superseded_by_service": superseded_service,
+        "superseded_fraction": round(superseded / counted, 4) if counted else 0.0,
         "lost": lost,
         "other_rejections": rejected,
         "offered_fraction": offered,
@@ -539,8 +542,8 @@ def run_bench(
             "drain_s": setup.drain_s,
             "rate_hz": 10.0,
         },
-        "criteria": f"p99 < {P99_LIMIT_MS:g} ms, no fix lost (only superseded), "
-        f"no other rejection, >= {MIN_OFFERED:.0%} of the nominal rate offered",
+        "criteria": f"p99 < {P99_LIMIT_MS:g} ms, no fix lost (only superseded by the service's "
+        f"mailbox), no other rejection, >= {MIN_OFFERED:.0%} of the nominal rate offered",
     }
     with ExitStack() as stack, tempfile.TemporaryDirectory(prefix="tla-bench-") as tmp:
         bench = Bench(setup, stack, Path(tmp))
