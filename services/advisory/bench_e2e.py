@@ -18,9 +18,10 @@ A level (mode, N) is *served* when: p99 latency < 100 ms; no counted fix lost (e
 unanswered was replaced by a newer one of the same vehicle, and the service's `superseded`
 counter accounts for at least as many: a fix dropped on the way would look superseded to the
 receiver, but not to the service); the service rejected nothing else; and the generators
-offered at least 95 % of the nominal rate (else the generator, not the service, was the limit and the
-level is reported as not served). The search doubles N from `--search-from` while served,
-then bisects between the last served and the first failed N until they are within 10 %.
+offered at least 95 % of the nominal rate (else the generator, not the service, was the limit
+and the level is reported as not served). The search doubles N from `--search-from` while
+served (or halves it while not), then bisects between the largest served and the smallest
+failed N until they are within 10 %.
 """
 
 import json
