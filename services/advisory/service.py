@@ -19,7 +19,7 @@ Answers:
 Liveliness: `tla/{site}/alive/advisory/{instance}`, declared last.
 
 Threads: GPS and CAN samples arrive on one subscriber (`tla/{site}/vehicle/*/*`, other
-topics ignored) whose FIFO channel (`INTAKE_CAPACITY`) one intake thread drains: it decodes,
+topics ignored) whose ring channel (`INTAKE_CAPACITY`) one intake thread drains: it decodes,
 checks and files every sample in the order received, so a vehicle's CAN sample is filed before
 the fix it sent right after it (two subscribers, each with its own thread, filed about a third
 of such pairs in reverse order). The intake takes every sample waiting at once, under the GIL,
@@ -83,8 +83,10 @@ KEY_CACHE_SIZE = 100_000
 """Vehicle keys whose parsed id and shard ownership are remembered (the cache is emptied when
 full)."""
 INTAKE_CAPACITY = 16_384
-"""GPS and CAN samples waiting for the intake thread at most; beyond, Zenoh stops reading the
-link (so the router drops what it cannot forward, as for any slow subscriber)."""
+"""GPS and CAN samples waiting for the intake thread at most (about 0.8 s of 1,000 vehicles);
+beyond, the ring drops the oldest, uncounted (choice: a FIFO that blocks when full also blocked
+Zenoh's thread, which stalled this session's own publications for seconds: measured, an
+overload left the next, lighter, bench levels with no advisory at all)."""
 ACTIVEMAP_SERVICE = "activemap"
 """The active map's service name in its liveliness token (`services.activemap.service`)."""
 DEFAULT_VEHICLE_TIMEOUT_S = 30.0
@@ -413,7 +415,7 @@ class AdvisoryService:
         self._fetch_map()
         vehicles = self._declared.add(
             session.declare_subscriber(
-                keys.vehicle_all(site), zenoh.handlers.FifoChannel(INTAKE_CAPACITY)
+                keys.vehicle_all(site), zenoh.handlers.RingChannel(INTAKE_CAPACITY)
             )
         )
         intake = threading.Thread(
