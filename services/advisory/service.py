@@ -240,15 +240,24 @@ class AdvisoryService:
             log.info("vehicle %s: actor created", vehicle)
         return actor
 
-    def _on_gps(self, sample: zenoh.Sample, key: str) -> None:
-        vehicle = self._vehicle_of(key, keys.VEHICLE_GPS)
+    def _vehicle_message(
+        self, sample: zenoh.Sample, key: str, pattern: KeyPattern, model: type[V]
+    ) -> tuple[str, V] | None:
+        """(vehicle id, message) of a vehicle sample of this shard, or None (counted if bad)."""
+        vehicle = self._vehicle_of(key, pattern)
         if vehicle is None:
-            return
+            return None
         try:
-            fix = self._decode(sample, key, vehicle, GpsSample)
+            return vehicle, self._decode(sample, key, vehicle, model)
         except MessageError as exc:
-            self.counters.reject(keys.VEHICLE_GPS.name, exc.reason, str(exc))
+            self.counters.reject(pattern.name, exc.reason, str(exc))
+            return None
+
+    def _on_gps(self, sample: zenoh.Sample, key: str) -> None:
+        filed = self._vehicle_message(sample, key, keys.VEHICLE_GPS, GpsSample)
+        if filed is None:
             return
+        vehicle, fix = filed
         with self._lock:
             actor = self._actor(vehicle)
             actor.last_seen = time.monotonic()
@@ -263,14 +272,10 @@ class AdvisoryService:
             self._queue.put(vehicle)
 
     def _on_can(self, sample: zenoh.Sample, key: str) -> None:
-        vehicle = self._vehicle_of(key, keys.VEHICLE_CAN)
-        if vehicle is None:
+        filed = self._vehicle_message(sample, key, keys.VEHICLE_CAN, CanSample)
+        if filed is None:
             return
-        try:
-            can = self._decode(sample, key, vehicle, CanSample)
-        except MessageError as exc:
-            self.counters.reject(keys.VEHICLE_CAN.name, exc.reason, str(exc))
-            return
+        vehicle, can = filed
         with self._lock:
             actor = self._actor(vehicle)
             actor.last_seen = time.monotonic()
