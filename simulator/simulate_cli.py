@@ -16,12 +16,12 @@ from pathlib import Path
 
 import click
 
-from scenarios import PAPER_CORRIDOR
 from services.common.cli_options import (
     check_cli_id,
     dt_option,
     load_map,
     open_session,
+    scenario_option,
     seed_option,
     site_option,
 )
@@ -33,14 +33,7 @@ log = logging.getLogger("tla.simulator")
 
 
 @click.command()
-@click.option(
-    "--scenario",
-    "scenario_file",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=PAPER_CORRIDOR,
-    show_default="the paper's road",
-    help="Scenario file.",
-)
+@scenario_option
 @click.option(
     "--speed",
     type=click.FloatRange(min=0.0, min_open=True),

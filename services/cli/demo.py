@@ -26,7 +26,6 @@ from typing import Any
 import click
 import zenoh
 
-from scenarios import PAPER_CORRIDOR
 from services.activemap.core import ActiveMap, MapConfig
 from services.activemap.service import ActiveMapService
 from services.activemap.store import MEMORY, MapStore
@@ -37,6 +36,7 @@ from services.common.cli_options import (
     default_instance,
     load_map,
     open_session,
+    scenario_option,
     site_option,
 )
 from services.common.runner import run_until_signalled
@@ -161,14 +161,7 @@ def run_demo(
 
 
 @click.command()
-@click.option(
-    "--scenario",
-    "scenario_file",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=PAPER_CORRIDOR,
-    show_default="the paper's corridor",
-    help="Scenario file.",
-)
+@scenario_option
 @click.option(
     "--mode",
     "advice_mode",

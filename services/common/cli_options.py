@@ -56,6 +56,21 @@ def site_option(help: str = "Edge site id.") -> Callable[[F], F]:
     return click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help=help)
 
 
+def scenario_option(func: F) -> F:
+    """`--scenario FILE` (default: the paper's corridor, `scenarios.PAPER_CORRIDOR`); the command
+    receives `scenario_file`; load it with `load_map(path, "--scenario")`."""
+    from scenarios import PAPER_CORRIDOR  # noqa: PLC0415 (keeps this module's imports light)
+
+    return click.option(
+        "--scenario",
+        "scenario_file",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=PAPER_CORRIDOR,
+        show_default="the paper's corridor",
+        help="Scenario file.",
+    )(func)
+
+
 def seed_option(func: F) -> F:
     """`--seed N` (default 0): the random seed of a simulation."""
     return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(func)
