@@ -18,7 +18,8 @@ from services.activemap.service import SERVICE, ActiveMapService
 from services.activemap.store import MapStore, StoreError, default_db_path
 from services.common.cli_options import (
     check_cli_id,
-    default_instance,
+    instance_id,
+    instance_option,
     load_map,
     open_session,
     site_option,
@@ -84,7 +85,7 @@ def run_activemap(
     show_default=True,
     help="A signal is stale when its newest SPaT is older than this (message time), s.",
 )
-@click.option("--instance", default=None, help="Instance id (default: <host>-<pid>).")
+@instance_option
 @zenoh_options
 def activemap(
     *,
@@ -97,7 +98,7 @@ def activemap(
 ) -> None:
     """Serve the active map (road, SPaT, friction, speed limits) of a scenario on Zenoh."""
     site = check_cli_id(site, "--site")
-    instance = check_cli_id(instance or default_instance(), "--instance")
+    instance = instance_id(instance)
     scenario = load_map(map_file)
     store = open_store(db if db is not None else default_db_path(site))
     run_activemap(

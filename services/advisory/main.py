@@ -16,7 +16,13 @@ from services.advisory.engine import EngineConfig
 from services.advisory.service import DEFAULT_VEHICLE_TIMEOUT_S, SERVICE, AdvisoryService
 from services.advisory.sharding import Shard
 from services.advisory.site_map import DEFAULT_SPAT_TIMEOUT_S
-from services.common.cli_options import check_cli_id, default_instance, open_session, site_option
+from services.common.cli_options import (
+    check_cli_id,
+    instance_id,
+    instance_option,
+    open_session,
+    site_option,
+)
 from services.common.runner import run_until_signalled
 from services.common.zenoh_setup import ZenohSettings, zenoh_options
 
@@ -69,7 +75,7 @@ def parse_shard(ctx: click.Context, param: click.Parameter, value: str) -> Shard
     show_default=True,
     help="Drop a vehicle's actor after this much silence (wall clock), s.",
 )
-@click.option("--instance", default=None, help="Instance id (default: <host>-<pid>).")
+@instance_option
 @zenoh_options(mode_alias=False)
 def advisory(
     *,
@@ -84,7 +90,7 @@ def advisory(
 ) -> None:
     """Serve MTLA/NMPC advice for every vehicle of a site on Zenoh."""
     site = check_cli_id(site, "--site")
-    instance = check_cli_id(instance or default_instance(), "--instance")
+    instance = instance_id(instance)
     session = open_session(zenoh_settings)
     with session:
         service = AdvisoryService(

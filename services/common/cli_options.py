@@ -56,6 +56,18 @@ def site_option(help: str = "Edge site id.") -> Callable[[F], F]:
     return click.option("--site", default=keys.DEFAULT_SITE, show_default=True, help=help)
 
 
+def instance_option(func: F) -> F:
+    """`--instance ID` of a service (default None: `instance_id` makes it `<host>-<pid>`)."""
+    return click.option("--instance", default=None, help="Instance id (default: <host>-<pid>).")(
+        func
+    )
+
+
+def instance_id(value: str | None) -> str:
+    """The checked instance id of `--instance` (or `<host>-<pid>` when not given)."""
+    return check_cli_id(value or default_instance(), "--instance")
+
+
 def scenario_option(func: F) -> F:
     """`--scenario FILE` (default: the paper's corridor, `scenarios.PAPER_CORRIDOR`); the command
     receives `scenario_file`; load it with `load_map(path, "--scenario")`."""
